@@ -1,0 +1,3 @@
+//! Pure analysis of results: curve metrics (`metrics.rs`). No I/O, no engine state.
+
+pub mod metrics;

@@ -1,0 +1,186 @@
+//! Soft bond for PVB-PVB (Itasca PFC "softbond"; physics-spec 2.3). The Itasca force-displacement
+//! equations were not available; this is the spec's reconstruction, with the slope convention a
+//! parameter (the default was chosen by calibration of the UT test, see README):
+//!
+//!   elastic:   T = kn A un,  fs -= ks A dus,  M = kn I theta          (as the parallel bond)
+//!   bond elongation incl. bending (Itasca: "includes both normal displacement and bending"):
+//!              u = un + h/(kn A) + beta R |theta|      (h = Maxwell branch of `pvb_rate`, else 0)
+//!   peak:      kn u >= sigma_c  -> softening (if zeta > 0, else removed); u_c = sigma_c / kn
+//!   softening: sigma_t(u_max) = sigma_c - S (u_max - u_c),   S = zeta kn (mode B) or kn / zeta (A)
+//!              tension and moment scaled by the secant factor D = sigma_t / (kn u_max)
+//!              (unloading goes back along the secant), cohesion scaled by sigma_t / sigma_c
+//!   removed:   when sigma_t <= gamma sigma_c  (gamma = sb_cut), or on shear failure
+//!              tau = |fs| / A >= c_eff - (T/A) tan(phi).
+//! After removal the pair interacts through the linear frictional contact ("friction acts before
+//! the shear strength completely declines to zero", paper section 2.1).
+
+use super::{BondCore, BondExt, LawOut, INTACT, SOFTENING};
+
+/// Parameters shared by all PVB soft bonds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoftLaw {
+    /// Softening factor zeta (sb_soft).
+    pub soft: f64,
+    /// Cut factor gamma (sb_cut).
+    pub cut: f64,
+    /// true: slope zeta * kn (mode B); false: kn / zeta (mode A).
+    pub mode_b: bool,
+    /// Moment-contribution factor beta.
+    pub mcf: f64,
+    /// Maxwell branch (pvb_rate): decay exp(-dt/tau) and gain g (1 - exp(-dt/tau)) / (dt/tau).
+    pub maxwell: Option<(f64, f64)>,
+}
+
+impl SoftLaw {
+    /// Softening slope S in MPa/mm for a bond of stiffness kn (MPa/mm).
+    #[inline(always)]
+    pub fn slope(&self, kn: f64) -> f64 {
+        if self.mode_b {
+            self.soft * kn
+        } else {
+            kn / self.soft
+        }
+    }
+}
+
+/// Advance one soft bond by one step.
+#[inline(always)]
+pub fn update(core: &BondCore, ext: &mut BondExt, state: u8, un: f64, dus: f64, theta: f64, law: &SoftLaw) -> LawOut {
+    let kn = core.kn_a / ext.area;
+    let mut t_el = core.kn_a * un;
+    if let Some((decay, gain)) = law.maxwell {
+        ext.h = decay * ext.h + gain * core.kn_a * (un - ext.un_prev);
+        ext.un_prev = un;
+        t_el += ext.h;
+    }
+    let u = t_el / core.kn_a + law.mcf * ext.rbar * theta.abs();
+    let mut state = state;
+    let mut d = 1.0;
+    let mut coh = ext.coh;
+    if state == INTACT && kn * u >= ext.ten {
+        if law.soft <= 0.0 {
+            return LawOut::BROKEN_T;
+        }
+        state = SOFTENING;
+        ext.umax = u;
+    }
+    if state == SOFTENING {
+        if u > ext.umax {
+            ext.umax = u;
+        }
+        let uc = ext.ten / kn;
+        let sigma_t = ext.ten - law.slope(kn) * (ext.umax - uc);
+        if sigma_t <= law.cut * ext.ten {
+            return LawOut::BROKEN_T;
+        }
+        d = sigma_t / (kn * ext.umax);
+        coh *= sigma_t / ext.ten;
+    }
+    let t = if t_el > 0.0 { d * t_el } else { t_el };
+    let m = d * ext.kn_i * theta;
+    ext.fs -= d * ext.ks_a * dus;
+    let tau = ext.fs.abs() / ext.area;
+    if tau >= coh - (t / ext.area).min(ext.ten) * ext.tan_phi {
+        return LawOut::BROKEN_S;
+    }
+    LawOut { t, fs: ext.fs, m, state }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::bond::{bond_section, BROKEN_TENSION};
+
+    /// Table 1 bond between two 0.115 mm PVB disks (kn = E*/(R1+R2) = 8/0.23 MPa/mm), t = 1 mm.
+    fn table1() -> (BondCore, BondExt, f64) {
+        let (rbar, area, inertia) = bond_section(0.115, 0.115, 1.0, 1.0);
+        let kn = 8.0 / 0.23;
+        let core = BondCore { i: 0, j: 1, d0: 0.23, kn_a: kn * area, brk: 0.0 };
+        let ext = BondExt {
+            ks_a: kn * area / 14.0,
+            kn_i: kn * inertia,
+            area,
+            rbar_over_i: rbar / inertia,
+            rbar,
+            ten: 21.0,
+            coh: 84.0,
+            tan_phi: 0.0,
+            ..Default::default()
+        };
+        (core, ext, kn)
+    }
+
+    fn law(mode_b: bool) -> SoftLaw {
+        SoftLaw { soft: 10.0, cut: 0.1, mode_b, mcf: 1.0, maxwell: None }
+    }
+
+    #[test]
+    fn elastic_branch_is_linear() {
+        let (core, mut ext, kn) = table1();
+        let o = update(&core, &mut ext, INTACT, 0.1, 0.0, 0.0, &law(true));
+        assert_eq!(o.state, INTACT);
+        assert!((o.t - kn * ext.area * 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn softening_branch_follows_the_slope_and_cuts_off() {
+        for mode_b in [true, false] {
+            let (core, mut ext, kn) = table1();
+            let l = law(mode_b);
+            let uc = 21.0 / kn; // elongation at peak stress
+            let s = l.slope(kn);
+            let u_cut = uc + (1.0 - 0.1) * 21.0 / s; // sigma_t = gamma sigma_c
+            // peak: stress 21 MPa
+            let o = update(&core, &mut ext, INTACT, uc * 1.0000001, 0.0, 0.0, &l);
+            assert_eq!(o.state, SOFTENING);
+            assert!((o.t / ext.area - 21.0).abs() < 1e-4, "mode_b {mode_b}");
+            // half-way down the softening line: sigma = sigma_c - S (u - uc)
+            let u = uc + 0.5 * (u_cut - uc);
+            let o = update(&core, &mut ext, SOFTENING, u, 0.0, 0.0, &l);
+            let expect = 21.0 - s * (u - uc);
+            assert!((o.t / ext.area - expect).abs() < 1e-9, "mode_b {mode_b}: {} vs {expect}", o.t / ext.area);
+            // unloading follows the secant: half the elongation, half the stress
+            let o = update(&core, &mut ext, SOFTENING, 0.5 * u, 0.0, 0.0, &l);
+            assert!((o.t / ext.area - 0.5 * expect).abs() < 1e-9);
+            // cut-off
+            let o = update(&core, &mut ext, SOFTENING, u_cut * 1.001, 0.0, 0.0, &l);
+            assert_eq!(o.state, BROKEN_TENSION);
+        }
+        // mode B (zeta kn) is brittle: removal at uc (1 + 0.9/zeta); mode A at uc (1 + 0.9 zeta)
+        let kn = 8.0 / 0.23;
+        assert!((law(true).slope(kn) - 10.0 * kn).abs() < 1e-12);
+        assert!((law(false).slope(kn) - kn / 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bending_counts_in_the_elongation() {
+        let (core, mut ext, kn) = table1();
+        let uc = 21.0 / kn;
+        // pure bending: u = beta R |theta| reaches uc at theta = uc / R
+        let theta = 1.01 * uc / 0.115;
+        let o = update(&core, &mut ext, INTACT, 0.0, 0.0, theta, &law(true));
+        assert_eq!(o.state, SOFTENING);
+    }
+
+    #[test]
+    fn no_softening_factor_means_brittle() {
+        let (core, mut ext, kn) = table1();
+        let l = SoftLaw { soft: 0.0, ..law(true) };
+        let o = update(&core, &mut ext, INTACT, 1.01 * 21.0 / kn, 0.0, 0.0, &l);
+        assert_eq!(o.state, BROKEN_TENSION);
+    }
+
+    #[test]
+    fn maxwell_branch_relaxes() {
+        let (core, mut ext, _) = table1();
+        // step of elongation then hold: h decays by exp(-dt/tau) each step
+        let (dt, tau, g) = (1e-3, 1e-2, 2.0);
+        let e = (-dt / tau as f64).exp();
+        let l = SoftLaw { maxwell: Some((e, g * (1.0 - e) / (dt / tau))), ..law(true) };
+        let o1 = update(&core, &mut ext, INTACT, 0.01, 0.0, 0.0, &l);
+        let o2 = update(&core, &mut ext, INTACT, 0.01, 0.0, 0.0, &l);
+        let lin = core.kn_a * 0.01;
+        assert!(o1.t > lin);
+        assert!(((o2.t - lin) - e * (o1.t - lin)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,49 @@
+//! `adhesion_loss`: moisture-weakened glass-PVB adhesion (physics-spec section 7.5; Ensslen 2007).
+//! Tensile strength and cohesion of glass-PVB bonds are multiplied by `factor` within `band_mm`
+//! of a crack face or a specimen end (paths for moisture), or everywhere when `band_mm` = 0.
+//! Stiffness is unchanged, so the linear-brittle bond energy sigma^2/(2k) scales by factor^2.
+
+use super::{Effect, EffectContext, EffectInfo, ParamInfo};
+use crate::engine::world::World;
+
+pub const INFO: EffectInfo = EffectInfo {
+    name: "adhesion_loss",
+    description: "Weaker glass-PVB bonds (moisture): strength times factor within band_mm of crack faces and specimen ends, or everywhere if band_mm = 0.",
+    params: &[
+        ParamInfo {
+            name: "factor",
+            unit: "1",
+            description: "multiplier on interface tensile strength and cohesion",
+            default: 0.5,
+            min: 0.02,
+            max: 1.0,
+            fit: true,
+        },
+        ParamInfo {
+            name: "band_mm",
+            unit: "mm",
+            description: "width of the weakened band from crack faces and ends (0 = whole interface)",
+            default: 0.0,
+            min: 0.0,
+            max: 500.0,
+            fit: false,
+        },
+    ],
+    literature: "Ensslen (2007) weathering of laminated safety glass; El-Sisi et al. (2024) Polymers 16:2040",
+    build: |p| Box::new(AdhesionLoss { factor: p.get("factor"), band_mm: p.get("band_mm") }),
+};
+
+pub struct AdhesionLoss {
+    pub factor: f64,
+    pub band_mm: f64,
+}
+
+impl Effect for AdhesionLoss {
+    fn setup(&self, world: &mut World, _ctx: &EffectContext) {
+        for b in world.adhesion_bonds() {
+            if self.band_mm <= 0.0 || world.bond_edge_distance_mm(b) < self.band_mm {
+                world.scale_bond_strength(b, self.factor);
+            }
+        }
+    }
+}

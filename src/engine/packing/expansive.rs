@@ -1,0 +1,137 @@
+//! Expansive (radius-growth) packing of PVB disks, as in the paper (section 2.1): N disks with
+//! radii uniform in [r_min, r_max] are dropped at seeded random positions with radii halved, then
+//! grown in stages to full size while overlaps are relaxed, until the target porosity
+//! n = 1 - sum(pi r^2) / A is reached by construction:
+//!
+//!   N = (1 - n) A / (pi <r^2>),   <r^2> = (r_max^3 - r_min^3) / (3 (r_max - r_min))
+//!
+//! Relaxation is a Jacobi overlap-removal sweep (each overlapping pair is pushed apart along its
+//! normal by part of the overlap; fixed obstacles such as glass disks push only the PVB disk;
+//! flat walls clamp). It is deterministic for a seed and independent of thread count.
+
+use crate::engine::contact::neighbor::Grid;
+use crate::engine::rng::Rng;
+
+/// Result of a packing.
+#[derive(Debug, Clone, Default)]
+pub struct Packing {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub r: Vec<f64>,
+    /// Achieved porosity over the nominal area.
+    pub porosity: f64,
+    /// Largest remaining overlap relative to the smaller radius.
+    pub max_overlap: f64,
+}
+
+/// Rectangular domain with flat walls (bounds on disk extents), plus fixed obstacle disks.
+pub struct Domain<'a> {
+    pub x0: f64,
+    pub x1: f64,
+    pub y0: f64,
+    pub y1: f64,
+    /// Area used for the particle count and the porosity, mm^2.
+    pub area: f64,
+    /// Fixed disks (x, y, r) the packing must not overlap.
+    pub obstacles: &'a [(f64, f64, f64)],
+}
+
+/// Number of disks for a target porosity.
+pub fn count_for(area: f64, porosity: f64, r_min: f64, r_max: f64) -> usize {
+    let r2 = if r_max > r_min { (r_max.powi(3) - r_min.powi(3)) / (3.0 * (r_max - r_min)) } else { r_min * r_min };
+    ((1.0 - porosity) * area / (std::f64::consts::PI * r2)).round().max(1.0) as usize
+}
+
+/// Pack disks into `dom`.
+pub fn pack(dom: &Domain, r_min: f64, r_max: f64, porosity: f64, seed: u64) -> Packing {
+    let n = count_for(dom.area, porosity, r_min, r_max);
+    let mut rng = Rng::new(seed);
+    let rf: Vec<f64> = (0..n).map(|_| rng.range(r_min, r_max)).collect();
+    let mut x: Vec<f64> = (0..n).map(|_| rng.range(dom.x0 + r_max, dom.x1 - r_max)).collect();
+    let mut y: Vec<f64> = (0..n).map(|_| rng.range(dom.y0 + r_max.min(0.5 * (dom.y1 - dom.y0)), dom.y1 - r_max.min(0.5 * (dom.y1 - dom.y0)))).collect();
+    let nob = dom.obstacles.len();
+    let mut r = vec![0.0; n];
+    let mut ax = vec![0.0; n + nob];
+    let mut ay = vec![0.0; n + nob];
+    let mut gx = vec![0.0; n + nob];
+    let mut gy = vec![0.0; n + nob];
+    let mut grid = Grid::default();
+    let stages = 40;
+    let sweeps = 25;
+    let omega = 0.8;
+    let mut max_ov = 0.0;
+    for stage in 0..=stages + 12 {
+        let scale = 0.5 + 0.5 * (stage.min(stages) as f64 / stages as f64);
+        for k in 0..n {
+            r[k] = rf[k] * scale;
+        }
+        let nsweep = if stage >= stages { 4 * sweeps } else { sweeps };
+        for _ in 0..nsweep {
+            gx[..n].copy_from_slice(&x);
+            gy[..n].copy_from_slice(&y);
+            for (o, &(ox, oy, _)) in dom.obstacles.iter().enumerate() {
+                gx[n + o] = ox;
+                gy[n + o] = oy;
+            }
+            grid.build(&gx, &gy, 2.0 * r_max.max(dom.obstacles.iter().map(|o| o.2).fold(0.0, f64::max)));
+            ax.fill(0.0);
+            ay.fill(0.0);
+            max_ov = 0.0;
+            let rad = |k: usize| if k < n { r[k] } else { dom.obstacles[k - n].2 };
+            grid.for_each_pair(|i, j| {
+                if i >= n && j >= n {
+                    return;
+                }
+                let (ri, rj) = (rad(i), rad(j));
+                let (dx, dy) = (gx[j] - gx[i], gy[j] - gy[i]);
+                let d2 = dx * dx + dy * dy;
+                let rs = ri + rj;
+                if d2 >= rs * rs {
+                    return;
+                }
+                let d = d2.sqrt().max(1e-12);
+                let ov = rs - d;
+                let rel = ov / ri.min(rj);
+                if rel > max_ov {
+                    max_ov = rel;
+                }
+                let (nx, ny) = (dx / d, dy / d);
+                // obstacles do not move: the PVB disk takes the whole push
+                let (wi, wj) = match (i < n, j < n) {
+                    (true, true) => (0.5, 0.5),
+                    (true, false) => (1.0, 0.0),
+                    _ => (0.0, 1.0),
+                };
+                ax[i] -= wi * ov * nx;
+                ay[i] -= wi * ov * ny;
+                ax[j] += wj * ov * nx;
+                ay[j] += wj * ov * ny;
+            });
+            for k in 0..n {
+                x[k] = (x[k] + omega * ax[k]).clamp(dom.x0 + r[k], dom.x1 - r[k]);
+                y[k] = (y[k] + omega * ay[k]).clamp(dom.y0 + r[k], (dom.y1 - r[k]).max(dom.y0 + r[k]));
+            }
+        }
+    }
+    let solid: f64 = r.iter().map(|&ri| std::f64::consts::PI * ri * ri).sum();
+    Packing { x, y, r, porosity: 1.0 - solid / dom.area, max_overlap: max_ov }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reaches_the_porosity_and_is_deterministic() {
+        let dom = Domain { x0: 0.0, x1: 6.0, y0: 0.0, y1: 2.0, area: 12.0, obstacles: &[] };
+        let a = pack(&dom, 0.10, 0.13, 0.18, 5);
+        let b = pack(&dom, 0.10, 0.13, 0.18, 5);
+        assert_eq!(a.x, b.x);
+        assert!((a.porosity - 0.18).abs() < 0.01, "porosity {}", a.porosity);
+        assert!(a.max_overlap < 0.05, "overlap {}", a.max_overlap);
+        assert!(a.r.iter().all(|&r| (0.10..0.13).contains(&r)));
+        assert!(a.x.iter().zip(&a.r).all(|(&x, &r)| x - r >= -1e-12 && x + r <= 6.0 + 1e-12));
+        let c = pack(&dom, 0.10, 0.13, 0.18, 6);
+        assert_ne!(a.x, c.x);
+    }
+}

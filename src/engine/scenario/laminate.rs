@@ -1,0 +1,199 @@
+//! A glass / PVB / glass laminate cross-section with given crack positions in each sheet: the
+//! common builder of the TCT and MTCT scenarios.
+//!
+//! Geometry (2D plane of length x and thickness y; disks are `width_mm` thick out of plane, so
+//! forces are whole-specimen newtons): bottom sheet y in [-h_g, 0], interlayer [0, t_i], top sheet
+//! [t_i, t_i + h_g]. Each sheet is cut at its cracks into fragments; a fragment is a hexagonal
+//! block of glass disks tiling its length exactly (the radius is adjusted per fragment so that
+//! neighbouring fragments touch at the crack line). The first fragment of each sheet is clamped
+//! (fixed grip), the last is pulled at the grip speed; fragments in between are free.
+//!
+//! Glass model `rigid`: each fragment is one rigid body with the mass and inertia of the full
+//! glass rectangle; it keeps as members only its interface row (which carries the adhesion) and
+//! its crack-face columns (for the optional glass-glass contact). Glass model `bonded`: every disk
+//! is kept, lattice neighbours inside a fragment are parallel-bonded.
+//!
+//! PVB is packed by radius growth between the two interface rows (the glass disks act as fixed
+//! obstacles, so PVB nestles against the real, bumpy glass surface), then every pair closer than
+//! the bond gap is bonded: PVB-PVB by soft bonds, PVB-glass by Table 2 parallel bonds
+//! (`calibrated`) or, for `shared_nodes`, by making the PVB disk part of the glass fragment
+//! (rigid) or linking it with an unbreakable glass-stiff bond (bonded).
+
+use super::materials::{self, BOND_GAP};
+use super::Specimen;
+use crate::engine::contact::neighbor::Grid;
+use crate::engine::packing::{expansive, hex};
+use crate::engine::world::{self, Body, Law, World, DYNAMIC, FIXED, GLASS, NO_BODY, NO_SHEET, PULLED, PVB};
+use crate::engine::EngineError;
+use crate::spec::{Adhesion, GlassModel, Plan};
+
+/// Build the laminate with cracks at `cracks[sheet]` (x positions, mm; sheet 0 bottom, 1 top).
+pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError> {
+    let t = plan.width_mm;
+    let (len, ti, hg) = (plan.length_mm, plan.interlayer_mm, plan.glass_mm);
+    let rg_nom = plan.sizes.glass_r_mm;
+    let rigid = plan.glass_model == GlassModel::Rigid;
+    let mut w = World::new(t);
+    w.length = len;
+    w.soft_law = Some(materials::soft_law(plan));
+    w.cm = materials::contact_model(plan, t);
+    w.glass_hex = hex::lattice_stiffness(plan.glass.young_mpa, plan.glass.poisson, t);
+    w.damping = plan.damping;
+
+    // ---- glass fragments
+    let mut glass_pairs: Vec<(u32, u32, f64, f64)> = Vec::new(); // bonded-mode lattice bonds
+    let mut obstacles = Vec::new();
+    for sheet in 0..2u8 {
+        let mut cuts = cracks[sheet as usize].clone();
+        cuts.sort_by(f64::total_cmp);
+        for &c in &cuts {
+            w.cracks.push((sheet, c));
+        }
+        let mut edges = vec![0.0];
+        edges.extend(cuts.iter().copied());
+        edges.push(len);
+        let nfrag = edges.len() - 1;
+        for f in 0..nfrag {
+            let (xa, xb) = (edges[f], edges[f + 1]);
+            let kin = if f == 0 {
+                FIXED
+            } else if f == nfrag - 1 {
+                PULLED
+            } else {
+                DYNAMIC
+            };
+            // radius adjusted so an integer number of disks tiles the fragment exactly
+            let ncol = (((xb - xa) / (2.0 * rg_nom)).round() as usize).max(1);
+            let rg = (xb - xa) / (2.0 * ncol as f64);
+            let rows = hex::rows_for(hg, rg);
+            // interface row first: bottom sheet grows downwards from y = -r, top upwards from t_i + r
+            let (y0, dir) = if sheet == 0 { (-rg, -1.0) } else { (ti + rg, 1.0) };
+            let (sites, _) = hex::block(xa, xb, y0, dir, rows, rg_nom);
+            let (m_disk, i_disk) = materials::disk_mass(rg, plan.glass.density_kg_m3, plan.mass_scale, t);
+            let body = if rigid {
+                let m = plan.mass_scale * plan.glass.density_kg_m3 * materials::KG_M3 * (xb - xa) * hg * t;
+                let yc = if sheet == 0 { -0.5 * hg } else { ti + 0.5 * hg };
+                w.bodies.push(Body {
+                    x: 0.5 * (xa + xb),
+                    y: yc,
+                    m,
+                    inertia: m * ((xb - xa).powi(2) + hg * hg) / 12.0,
+                    kin,
+                    sheet,
+                    half: [0.5 * (xb - xa), 0.5 * hg],
+                    ..Default::default()
+                });
+                Some(w.bodies.len() - 1)
+            } else {
+                None
+            };
+            let crack_left = f > 0;
+            let crack_right = f < nfrag - 1;
+            let mut index = vec![u32::MAX; sites.len()];
+            for (s, site) in sites.iter().enumerate() {
+                let near_crack = (crack_left && site.x - xa < 2.5 * rg) || (crack_right && xb - site.x < 2.5 * rg);
+                if rigid && site.row != 0 && !near_crack {
+                    continue;
+                }
+                let k = w.p.push(site.x, site.y, rg, m_disk, i_disk, GLASS, if rigid { DYNAMIC } else { kin }, sheet);
+                index[s] = k;
+                if site.row == 0 {
+                    obstacles.push((site.x, site.y, rg));
+                }
+                if let Some(b) = body {
+                    w.attach(k, b);
+                }
+            }
+            if !rigid {
+                for (a, b) in hex::neighbour_pairs(&sites, rg) {
+                    glass_pairs.push((index[a], index[b], rg, 2.0 * rg));
+                }
+            }
+        }
+    }
+    let n_glass = w.p.len();
+
+    // ---- PVB packing between the interface rows
+    let rmax_g = obstacles.iter().map(|o| o.2).fold(0.0, f64::max);
+    let dom = expansive::Domain { x0: 0.0, x1: len, y0: -rmax_g, y1: ti + rmax_g, area: len * ti, obstacles: &obstacles };
+    let pk = expansive::pack(&dom, plan.sizes.pvb_r_min_mm, plan.sizes.pvb_r_max_mm, plan.pvb.porosity, plan.seed);
+    for k in 0..pk.x.len() {
+        let (m, i) = materials::disk_mass(pk.r[k], plan.pvb.density_kg_m3, plan.mass_scale, t);
+        w.p.push(pk.x[k], pk.y[k], pk.r[k], m, i, PVB, DYNAMIC, NO_SHEET);
+    }
+
+    // ---- bonds
+    for &(a, b, r, d) in &glass_pairs {
+        let (c, e) = materials::glass_bond(plan, a, b, r, r, d, t, false);
+        w.bonds.push(Law::Parallel, world::GLASS_GLASS, c, e);
+    }
+    let pairs = close_pairs(&w, n_glass);
+    if plan.adhesion == Adhesion::SharedNodes && rigid {
+        // the PVB disk becomes a node of the closest glass fragment
+        let mut best: Vec<(f64, u32)> = vec![(f64::MAX, u32::MAX); w.p.len()];
+        for &(i, j, gap) in &pairs {
+            if w.p.mat[i] == GLASS && w.p.mat[j] == PVB && gap < best[j].0 {
+                best[j] = (gap, w.p.body[i]);
+            }
+        }
+        for (k, &(_, b)) in best.iter().enumerate() {
+            if b != u32::MAX && b != NO_BODY {
+                w.attach(k as u32, b as usize);
+            }
+        }
+    }
+    let mut coord = 0usize;
+    for &(i, j, _) in &pairs {
+        let p = &w.p;
+        let (ri, rj) = (p.r[i], p.r[j]);
+        let d = ((p.x[j] - p.x[i]).powi(2) + (p.y[j] - p.y[i]).powi(2)).sqrt();
+        if w.p.body[i] != NO_BODY && w.p.body[i] == w.p.body[j] {
+            continue;
+        }
+        match (w.p.mat[i], w.p.mat[j]) {
+            (PVB, PVB) => {
+                let (c, e) = materials::soft_bond(plan, i as u32, j as u32, ri, rj, d, t);
+                w.bonds.push(Law::Soft, world::PVB_PVB, c, e);
+                coord += 2;
+            }
+            (GLASS, PVB) | (PVB, GLASS) => {
+                let (c, e) = match plan.adhesion {
+                    Adhesion::Calibrated => materials::adhesion_bond(plan, i as u32, j as u32, ri, rj, d, t),
+                    Adhesion::SharedNodes => materials::glass_bond(plan, i as u32, j as u32, ri, rj, d, t, true),
+                };
+                w.bonds.push(Law::Parallel, world::GLASS_PVB, c, e);
+            }
+            _ => {}
+        }
+    }
+    let n_pvb = w.p.len() - n_glass;
+    w.finalize();
+    Ok(Specimen {
+        world: w,
+        measure: super::Measure::Laminate { l0: len, b: t, t_i: ti },
+        pvb_porosity: pk.porosity,
+        pvb_coordination: coord as f64 / n_pvb.max(1) as f64,
+    })
+}
+
+/// Pairs (i < j, at least one PVB, indices >= `first_pvb` are PVB) closer than the bond gap.
+pub fn close_pairs(w: &World, first_pvb: usize) -> Vec<(usize, usize, f64)> {
+    let p = &w.p;
+    let rmax = p.r.iter().cloned().fold(0.0, f64::max);
+    let mut g = Grid::default();
+    g.build(&p.x, &p.y, 2.0 * rmax * (1.0 + BOND_GAP));
+    let mut out = Vec::new();
+    g.for_each_pair(|i, j| {
+        if i < first_pvb && j < first_pvb {
+            return;
+        }
+        let (ri, rj) = (p.r[i], p.r[j]);
+        let d = ((p.x[j] - p.x[i]).powi(2) + (p.y[j] - p.y[i]).powi(2)).sqrt();
+        let gap = d - ri - rj;
+        if gap < BOND_GAP * ri.min(rj) {
+            out.push((i, j, gap));
+        }
+    });
+    out.sort_by_key(|&(i, j, _)| (i, j));
+    out
+}

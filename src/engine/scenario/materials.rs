@@ -1,0 +1,117 @@
+//! Turning the plan's material parameters into disks and bonds (engine units: N, mm, s, MPa, t).
+//!
+//! - disk mass m = s rho pi R^2 t (s = mass-scaling factor, t = out-of-plane thickness), I = m R^2/2;
+//! - PVB soft bond: kn = E* / (R1 + R2) (PFC deformability rule by analogy, physics-spec 2.4),
+//!   ks = kn / kratio, section R = min(R1, R2), A = 2 R t, I = (2/3) R^3 t;
+//! - glass-PVB parallel bond: Table 2 stiffness per area and strengths;
+//! - glass-glass parallel bond: hexagonal-lattice stiffness (physics-spec 3) spread over A.
+
+use crate::engine::bond::{bond_section, soft_bond::SoftLaw, BondCore, BondExt};
+use crate::engine::packing::hex::lattice_stiffness;
+use crate::engine::world::ContactModel;
+use crate::spec::{Plan, SoftMode};
+
+/// kg/m^3 to tonne/mm^3.
+pub const KG_M3: f64 = 1e-12;
+
+/// Mass and rotational inertia of a disk.
+pub fn disk_mass(r: f64, density_kg_m3: f64, mass_scale: f64, t: f64) -> (f64, f64) {
+    let m = mass_scale * density_kg_m3 * KG_M3 * std::f64::consts::PI * r * r * t;
+    (m, 0.5 * m * r * r)
+}
+
+fn section(r1: f64, r2: f64, t: f64) -> (f64, f64, f64) {
+    bond_section(r1, r2, 1.0, t)
+}
+
+/// PVB-PVB soft bond at rest distance `d`.
+pub fn soft_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64) -> (BondCore, BondExt) {
+    let p = &plan.pvb;
+    let (rbar, area, inertia) = section(r1, r2, t);
+    let kn = p.emod_mpa / (r1 + r2);
+    let core = BondCore { i, j, d0: d, kn_a: kn * area, brk: 0.0 };
+    let ext = BondExt {
+        ks_a: kn * area / p.kratio,
+        kn_i: kn * inertia,
+        area,
+        rbar_over_i: rbar / inertia,
+        rbar,
+        ten: p.tensile_strength_mpa,
+        coh: p.cohesion_mpa,
+        tan_phi: p.friction_angle_deg.to_radians().tan(),
+        ..Default::default()
+    };
+    (core, ext)
+}
+
+/// Glass-PVB adhesion bond (calibrated, Table 2).
+pub fn adhesion_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64) -> (BondCore, BondExt) {
+    let s = &plan.interface;
+    let (rbar, area, inertia) = section(r1, r2, t);
+    let core = BondCore { i, j, d0: d, kn_a: s.kn_n_mm3 * area, brk: 0.0 };
+    let ext = BondExt {
+        ks_a: s.ks_n_mm3 * area,
+        kn_i: s.kn_n_mm3 * inertia,
+        area,
+        rbar_over_i: rbar / inertia,
+        rbar,
+        ten: s.tensile_strength_mpa,
+        coh: s.cohesion_mpa,
+        tan_phi: s.friction_angle_deg.to_radians().tan(),
+        ..Default::default()
+    };
+    (core, ext)
+}
+
+/// Glass-glass bond with the lattice stiffness; `unbreakable` for shared-node glass-PVB links.
+pub fn glass_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64, unbreakable: bool) -> (BondCore, BondExt) {
+    let g = &plan.glass;
+    let (kn_a, ks_a) = lattice_stiffness(g.young_mpa, g.poisson, t);
+    let (rbar, area, inertia) = section(r1, r2, t);
+    let strength = if unbreakable { f64::INFINITY } else { g.tensile_strength_mpa };
+    let core = BondCore { i, j, d0: d, kn_a, brk: 0.0 };
+    let ext = BondExt {
+        ks_a,
+        kn_i: kn_a / area * inertia,
+        area,
+        rbar_over_i: rbar / inertia,
+        rbar,
+        ten: strength,
+        // glass cohesion is not given by the paper: taken equal to the tensile strength
+        coh: strength,
+        tan_phi: 0.0,
+        ..Default::default()
+    };
+    (core, ext)
+}
+
+/// The soft-bond law shared by all PVB bonds.
+pub fn soft_law(plan: &Plan) -> SoftLaw {
+    SoftLaw {
+        soft: plan.pvb.soft_factor,
+        cut: plan.pvb.cut_factor,
+        mode_b: plan.pvb.soft_mode == SoftMode::B,
+        mcf: plan.pvb.moment_factor,
+        maxwell: None,
+    }
+}
+
+/// Unbonded contact stiffness and friction by material pair.
+pub fn contact_model(plan: &Plan, t: f64) -> ContactModel {
+    let (kn, ks) = lattice_stiffness(plan.glass.young_mpa, plan.glass.poisson, t);
+    ContactModel {
+        pvb_emod: plan.pvb.emod_mpa,
+        pvb_kratio: plan.pvb.kratio,
+        pvb_mu: plan.pvb.friction,
+        int_kn: plan.interface.kn_n_mm3,
+        int_ks: plan.interface.ks_n_mm3,
+        int_mu: plan.interface.friction,
+        // the paper disables glass-glass contact; the `glass_contact` flag or effect enables it
+        glass: if plan.glass_contact { Some((kn, ks, 0.7)) } else { None },
+        strip_kn: None,
+    }
+}
+
+/// Relative gap below which two disks are bonded after packing (PFC "bond gap"), as a fraction
+/// of the smaller radius. Our choice (the paper does not state it); see README.
+pub const BOND_GAP: f64 = 0.1;

@@ -1,0 +1,58 @@
+//! Scenarios: a validated plan becomes a world plus the rule that turns grip force and
+//! displacement into stress and strain.
+
+pub mod laminate;
+pub mod materials;
+pub mod mtct;
+pub mod strip;
+pub mod tct;
+pub mod ut;
+
+use crate::engine::world::World;
+use crate::engine::EngineError;
+use crate::spec::{Plan, TestKind};
+
+/// How a scenario measures stress and strain.
+#[derive(Debug, Clone, Copy)]
+pub enum Measure {
+    /// Equivalent stress F / (b t_i), nominal strain displacement / L0.
+    Laminate { l0: f64, b: f64, t_i: f64 },
+    /// True stress F w0 / (w^2 t), true strain ln((L0 + u) / L0); w measured at mid-gauge.
+    Ut { l0: f64, t: f64, w0: f64, x_left: f64, band: f64 },
+}
+
+impl Measure {
+    pub fn strain(&self, disp: f64) -> f64 {
+        match *self {
+            Measure::Laminate { l0, .. } => disp / l0,
+            Measure::Ut { l0, .. } => ((l0 + disp) / l0).ln(),
+        }
+    }
+
+    pub fn stress(&self, w: &World, force: f64) -> f64 {
+        match *self {
+            Measure::Laminate { b, t_i, .. } => force / (b * t_i),
+            Measure::Ut { l0, t, w0, x_left, band } => {
+                let wc = ut::mid_width(w, x_left, l0, band).max(1e-9);
+                force * w0 / (wc * wc * t)
+            }
+        }
+    }
+}
+
+/// A built specimen.
+pub struct Specimen {
+    pub world: World,
+    pub measure: Measure,
+    pub pvb_porosity: f64,
+    pub pvb_coordination: f64,
+}
+
+/// Build the specimen of a plan.
+pub fn build(plan: &Plan) -> Result<Specimen, EngineError> {
+    match plan.test {
+        TestKind::Ut => ut::build(plan),
+        TestKind::Tct => tct::build(plan),
+        TestKind::Mtct => mtct::build(plan),
+    }
+}

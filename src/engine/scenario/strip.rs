@@ -1,0 +1,145 @@
+//! The bonded-strip benchmark (shared/bench/strip.md, `strip_common.py` is the definition):
+//! equal disks R = 0.1 mm on a hexagonal lattice of pitch 2R, every touching pair bonded; left
+//! column fixed, right column pulled; affine start; no damping; dt = 5e-8 s. Built in engine
+//! units (mm, tonne, N): KN = 1e5 N/m = 100 N/mm, sphere mass rho (4/3) pi R^3.
+
+use crate::engine::bond::{BondCore, BondExt};
+use crate::engine::world::{self, Law, World, DYNAMIC, FIXED, NO_SHEET, PULLED};
+
+pub const R_MM: f64 = 0.1;
+pub const KN_N_MM: f64 = 100.0;
+pub const KS_RATIO: f64 = 0.25;
+pub const EPS_C: f64 = 0.005;
+pub const DT_S: f64 = 5.0e-8;
+const RHO_T_MM3: f64 = 2.5e-9;
+const ASPECT: f64 = 4.0;
+const BREAK_FRACTION: f64 = 0.5;
+
+/// Bond model of the strip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StripVariant {
+    /// Central spring only (LAMMPS bpm/spring).
+    Spring,
+    /// Normal + shear + bending springs, broken on normal force (LAMMPS bpm/rotational).
+    Rotational,
+}
+
+/// What the benchmark needs to know about the built strip.
+#[derive(Debug, Clone, Copy)]
+pub struct StripSetup {
+    pub nx: usize,
+    pub ny: usize,
+    pub particles: usize,
+    pub bonds: usize,
+    /// Grip-to-grip distance, mm.
+    pub l0_mm: f64,
+    /// Pull speed, mm/s.
+    pub v_pull_mm_s: f64,
+}
+
+/// Lattice dimensions for a target particle count (as `strip_common.dims`).
+pub fn dims(n_target: usize) -> (usize, usize) {
+    let sq3 = 3f64.sqrt();
+    let ny = ((2.0 * n_target as f64 / (ASPECT * sq3)).sqrt().round() as usize).max(2);
+    let nx = ((n_target as f64 / ny as f64).round() as usize).max(3);
+    (nx, ny)
+}
+
+/// Build the strip for `n_target` particles and `steps` steps.
+pub fn build(n_target: usize, steps: u64, variant: StripVariant) -> (World, StripSetup) {
+    let (nx, ny) = dims(n_target);
+    let sq3 = 3f64.sqrt();
+    let r = R_MM;
+    let mass = RHO_T_MM3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let inertia = 0.4 * mass * r * r;
+    let l0 = 2.0 * r * (nx - 1) as f64;
+    let rate = EPS_C / (BREAK_FRACTION * steps as f64 * DT_S);
+    let v = rate * l0;
+    let mut w = World::new(1.0);
+    for j in 0..ny {
+        for i in 0..nx {
+            let x = (2 * i + j % 2) as f64 * r;
+            let kin = if i == 0 {
+                FIXED
+            } else if i == nx - 1 {
+                PULLED
+            } else {
+                DYNAMIC
+            };
+            let k = w.p.push(x, j as f64 * sq3 * r, r, mass, inertia, 0, kin, NO_SHEET) as usize;
+            if kin == DYNAMIC {
+                w.p.vx[k] = v * x / l0;
+            }
+        }
+    }
+    let idx = |i: usize, j: usize| (j * nx + i) as u32;
+    let add = |w: &mut World, a: u32, b: u32| {
+        let (pa, pb) = (a as usize, b as usize);
+        let d = ((w.p.x[pb] - w.p.x[pa]).powi(2) + (w.p.y[pb] - w.p.y[pa]).powi(2)).sqrt();
+        let core = BondCore { i: a, j: b, d0: d, kn_a: KN_N_MM, brk: EPS_C * d };
+        match variant {
+            StripVariant::Spring => w.bonds.push(Law::Spring, world::STRIP, core, BondExt::default()),
+            StripVariant::Rotational => {
+                let ks = KS_RATIO * KN_N_MM;
+                let ext = BondExt {
+                    ks_a: ks,
+                    kn_i: ks * r * r,
+                    area: 1.0,
+                    rbar_over_i: 0.0,
+                    rbar: r,
+                    // break on the normal force KN eps_c d0 (area 1 mm^2, so stress = force)
+                    ten: KN_N_MM * EPS_C * d,
+                    coh: f64::INFINITY,
+                    tan_phi: 0.0,
+                    ..Default::default()
+                };
+                w.bonds.push(Law::Parallel, world::STRIP, core, ext)
+            }
+        }
+    };
+    for j in 0..ny {
+        for i in 0..nx {
+            let a = idx(i, j);
+            if i + 1 < nx {
+                add(&mut w, a, idx(i + 1, j));
+            }
+            if j + 1 < ny {
+                if j % 2 == 0 {
+                    if i >= 1 {
+                        add(&mut w, a, idx(i - 1, j + 1));
+                    }
+                    add(&mut w, a, idx(i, j + 1));
+                } else {
+                    add(&mut w, a, idx(i, j + 1));
+                    if i + 1 < nx {
+                        add(&mut w, a, idx(i + 1, j + 1));
+                    }
+                }
+            }
+        }
+    }
+    w.pb_mcf = 0.0;
+    w.damping = 0.0;
+    w.cm.strip_kn = Some(KN_N_MM);
+    w.grips.speed = v;
+    w.grips.ramp_steps = 0;
+    let bonds = w.bonds.len();
+    w.finalize();
+    w.prepare(DT_S);
+    (w, StripSetup { nx, ny, particles: nx * ny, bonds, l0_mm: l0, v_pull_mm_s: v })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn same_lattice_as_the_peers() {
+        // strip_common.py: 1992 (83x24) / 8016 (167x48) / 31968 (333x96) with 5763 / 23619 / 95047 bonds
+        for (n, nx, ny, nb) in [(2000, 83, 24, 5763), (8000, 167, 48, 23619), (32000, 333, 96, 95047)] {
+            assert_eq!(dims(n), (nx, ny));
+            let (_, s) = build(n, 20000, StripVariant::Spring);
+            assert_eq!((s.particles, s.bonds), (nx * ny, nb));
+        }
+    }
+}

@@ -1,0 +1,876 @@
+//! The DEM world: particles (structure of arrays), rigid glass fragments, bonds, contacts, laws,
+//! time, and `step()`. Pure and synchronous: no I/O, no threads, no allocation per step once the
+//! neighbour-list buffers are warm.
+//!
+//! One step (leapfrog form of velocity Verlet, as PFC; physics-spec 4):
+//!   1. forces from bonds (per law, contiguous ranges) and from unbonded contacts, at x(t),
+//!      using half-step velocities v(t - dt/2) for the shear increments;
+//!   2. effects may add forces;
+//!   3. rigid fragments gather their members' forces;
+//!   4. v(t + dt/2) = v(t - dt/2) + dt F_damped / m,  x(t + dt) = x(t) + dt v(t + dt/2), where
+//!      F_damped = F (1 - alpha sign(F v)) per degree of freedom (Cundall local damping);
+//!   5. members follow their fragment; the Verlet list is rebuilt when any particle has moved
+//!      more than half the skin.
+
+use crate::engine::bond::{self, parallel_bond, soft_bond, spring, BondCore, BondExt, LawOut};
+use crate::engine::contact::linear::{self, Contact};
+use crate::engine::contact::neighbor::Grid;
+use crate::engine::effects::Effect;
+use std::ops::Range;
+
+/// Material codes.
+pub const GLASS: u8 = 0;
+pub const PVB: u8 = 1;
+
+/// Kinematic kinds of particles and bodies.
+pub const DYNAMIC: u8 = 0;
+/// Held in place (left grip).
+pub const FIXED: u8 = 1;
+/// Moved at the grip velocity in +x (right grip).
+pub const PULLED: u8 = 2;
+/// Member of a rigid body (follows it).
+pub const MEMBER: u8 = 3;
+
+pub const NO_BODY: u32 = u32::MAX;
+pub const NO_SHEET: u8 = u8::MAX;
+
+/// Bond classes (material pair), for accounting and effects.
+pub const PVB_PVB: u8 = 0;
+pub const GLASS_PVB: u8 = 1;
+pub const GLASS_GLASS: u8 = 2;
+pub const STRIP: u8 = 3;
+
+/// Which law a bond uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Law {
+    Soft,
+    Parallel,
+    Spring,
+}
+
+/// Particles, structure of arrays. Lengths in mm, masses in tonne, forces in N.
+#[derive(Debug, Default, Clone)]
+pub struct Particles {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub th: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub w: Vec<f64>,
+    pub fx: Vec<f64>,
+    pub fy: Vec<f64>,
+    pub tq: Vec<f64>,
+    pub r: Vec<f64>,
+    pub m: Vec<f64>,
+    pub inertia: Vec<f64>,
+    pub mat: Vec<u8>,
+    pub kin: Vec<u8>,
+    /// Glass sheet (0 bottom, 1 top) or NO_SHEET.
+    pub sheet: Vec<u8>,
+    pub body: Vec<u32>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Add a particle at rest; returns its index.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(&mut self, x: f64, y: f64, r: f64, m: f64, inertia: f64, mat: u8, kin: u8, sheet: u8) -> u32 {
+        let k = self.x.len() as u32;
+        self.x.push(x);
+        self.y.push(y);
+        self.th.push(0.0);
+        self.vx.push(0.0);
+        self.vy.push(0.0);
+        self.w.push(0.0);
+        self.fx.push(0.0);
+        self.fy.push(0.0);
+        self.tq.push(0.0);
+        self.r.push(r);
+        self.m.push(m);
+        self.inertia.push(inertia);
+        self.mat.push(mat);
+        self.kin.push(kin);
+        self.sheet.push(sheet);
+        self.body.push(NO_BODY);
+        k
+    }
+}
+
+/// A rigid glass fragment.
+#[derive(Debug, Clone, Default)]
+pub struct Body {
+    pub x: f64,
+    pub y: f64,
+    pub th: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub w: f64,
+    pub m: f64,
+    pub inertia: f64,
+    pub fx: f64,
+    pub fy: f64,
+    pub tq: f64,
+    pub kin: u8,
+    pub sheet: u8,
+    /// Half-length and half-height of the fragment rectangle, mm.
+    pub half: [f64; 2],
+    pub members: Vec<u32>,
+    /// Member offsets from the centre in the body frame, mm.
+    pub local: Vec<[f64; 2]>,
+}
+
+/// All bonds: compact hot part, extended part, state and class, grouped by law.
+#[derive(Debug, Default, Clone)]
+pub struct Bonds {
+    pub core: Vec<BondCore>,
+    pub ext: Vec<BondExt>,
+    pub state: Vec<u8>,
+    pub class: Vec<u8>,
+    pub law: Vec<Law>,
+    pub soft: Range<usize>,
+    pub parallel: Range<usize>,
+    pub spring: Range<usize>,
+}
+
+impl Bonds {
+    pub fn len(&self) -> usize {
+        self.core.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.core.is_empty()
+    }
+
+    pub fn push(&mut self, law: Law, class: u8, core: BondCore, ext: BondExt) {
+        self.core.push(core);
+        self.ext.push(ext);
+        self.state.push(bond::INTACT);
+        self.class.push(class);
+        self.law.push(law);
+    }
+
+    /// Sort by (law, i, j) so each law is one contiguous, cache-friendly range.
+    fn finalize(&mut self) {
+        let mut idx: Vec<usize> = (0..self.len()).collect();
+        idx.sort_by_key(|&k| (self.law[k], self.core[k].i, self.core[k].j));
+        let core = idx.iter().map(|&k| self.core[k]).collect();
+        let ext = idx.iter().map(|&k| self.ext[k]).collect();
+        let state = idx.iter().map(|&k| self.state[k]).collect();
+        let class = idx.iter().map(|&k| self.class[k]).collect();
+        let law: Vec<Law> = idx.iter().map(|&k| self.law[k]).collect();
+        let count = |l: Law| law.iter().filter(|&&x| x == l).count();
+        let (ns, np) = (count(Law::Soft), count(Law::Parallel));
+        self.soft = 0..ns;
+        self.parallel = ns..ns + np;
+        self.spring = ns + np..law.len();
+        self.core = core;
+        self.ext = ext;
+        self.state = state;
+        self.class = class;
+        self.law = law;
+    }
+}
+
+/// Stiffness and friction of unbonded contacts, by material pair.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactModel {
+    /// PVB effective modulus E*, MPa: kn = E* / (R1 + R2) * 2 min(R) t.
+    pub pvb_emod: f64,
+    pub pvb_kratio: f64,
+    pub pvb_mu: f64,
+    /// Glass-PVB contact stiffness per area, N/mm^3.
+    pub int_kn: f64,
+    pub int_ks: f64,
+    pub int_mu: f64,
+    /// Glass-glass contact (None = disabled, the paper's default): kn, ks (N/mm), mu.
+    pub glass: Option<(f64, f64, f64)>,
+    /// Strip benchmark: one repulsive stiffness for every pair (N/mm), frictionless.
+    pub strip_kn: Option<f64>,
+}
+
+/// Loading state of the grips.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Grips {
+    /// Target grip speed, mm/s.
+    pub speed: f64,
+    /// Steps over which the speed ramps up linearly from 0.
+    pub ramp_steps: u64,
+    /// Grip displacement so far, mm.
+    pub displacement: f64,
+    /// Force on the pulled grip, N (reaction: - sum of fx on pulled particles/bodies).
+    pub pulled_force: f64,
+    /// Force on the fixed grip, N (sum of fx on fixed particles/bodies).
+    pub fixed_force: f64,
+}
+
+/// The simulation state.
+#[derive(Debug, Clone, Default)]
+pub struct World {
+    pub p: Particles,
+    pub bodies: Vec<Body>,
+    pub bonds: Bonds,
+    pub contacts: Vec<Contact>,
+    pub soft_law: Option<soft_bond::SoftLaw>,
+    /// Moment-contribution factor of parallel bonds.
+    pub pb_mcf: f64,
+    pub cm: ContactModel,
+    /// Out-of-plane thickness of every disk, mm.
+    pub thickness: f64,
+    /// Hexagonal-lattice contact stiffness of the glass, N/mm (kn, ks), for glass contact.
+    pub glass_hex: (f64, f64),
+    pub dt: f64,
+    pub time: f64,
+    pub steps: u64,
+    /// Local damping coefficient alpha.
+    pub damping: f64,
+    pub grips: Grips,
+    /// Crack positions (sheet, x in mm) and the specimen ends (0 and `length`).
+    pub cracks: Vec<(u8, f64)>,
+    pub length: f64,
+    /// Pending Maxwell branch (ratio, tau_s) set by `pvb_rate`; turned into the law by `prepare`.
+    pub pvb_maxwell: Option<(f64, f64)>,
+    pub removed_by_effects: u64,
+    /// Number of bonds broken so far during loading.
+    pub broken_count: u64,
+    // Verlet list
+    grid: Grid,
+    pub skin: f64,
+    x_ref: Vec<f64>,
+    y_ref: Vec<f64>,
+    rebuild: bool,
+    pub rebuilds: u64,
+    adj_start: Vec<u32>,
+    adj: Vec<(u32, u32)>,
+    old_contacts: Vec<Contact>,
+}
+
+/// Kinematics of a pair for the bond and contact kernels.
+struct PairKin {
+    nx: f64,
+    ny: f64,
+    d: f64,
+    li: f64,
+    lj: f64,
+    dus: f64,
+    theta: f64,
+}
+
+#[inline(always)]
+fn pair_kin(p: &Particles, i: usize, j: usize, dt: f64) -> PairKin {
+    let dx = p.x[j] - p.x[i];
+    let dy = p.y[j] - p.y[i];
+    let d = (dx * dx + dy * dy).sqrt().max(1e-12);
+    let (nx, ny) = (dx / d, dy / d);
+    // contact point splits the centre distance in proportion to the radii, so a rigid rotation
+    // of a stretched pair produces no shear
+    let li = d * p.r[i] / (p.r[i] + p.r[j]);
+    let lj = d - li;
+    let dvx = (p.vx[j] + p.w[j] * lj * ny) - (p.vx[i] - p.w[i] * li * ny);
+    let dvy = (p.vy[j] - p.w[j] * lj * nx) - (p.vy[i] + p.w[i] * li * nx);
+    let vt = -dvx * ny + dvy * nx;
+    PairKin { nx, ny, d, li, lj, dus: vt * dt, theta: p.th[j] - p.th[i] }
+}
+
+/// Apply tension `t`, shear `fs` (on j along the tangent) and moment `m` to the pair.
+#[inline(always)]
+fn apply(p: &mut Particles, i: usize, j: usize, k: &PairKin, t: f64, fs: f64, m: f64) {
+    let fxj = -t * k.nx - fs * k.ny;
+    let fyj = -t * k.ny + fs * k.nx;
+    p.fx[j] += fxj;
+    p.fy[j] += fyj;
+    p.fx[i] -= fxj;
+    p.fy[i] -= fyj;
+    p.tq[j] += -k.lj * fs - m;
+    p.tq[i] += -k.li * fs + m;
+}
+
+impl World {
+    /// An empty world with the given out-of-plane thickness (mm).
+    pub fn new(thickness: f64) -> Self {
+        World { thickness, pb_mcf: 1.0, skin: 0.05, ..Default::default() }
+    }
+
+    /// Is the particle free to move (directly or through a dynamic body)?
+    #[inline]
+    fn mobile(&self, k: usize) -> bool {
+        match self.p.kin[k] {
+            DYNAMIC => true,
+            MEMBER => self.bodies[self.p.body[k] as usize].kin == DYNAMIC,
+            _ => false,
+        }
+    }
+
+    /// Make particle `k` a member of body `b` (its offset is taken from the current positions).
+    pub fn attach(&mut self, k: u32, b: usize) {
+        let body = &mut self.bodies[b];
+        let (c, s) = (body.th.cos(), body.th.sin());
+        let (dx, dy) = (self.p.x[k as usize] - body.x, self.p.y[k as usize] - body.y);
+        body.members.push(k);
+        body.local.push([c * dx + s * dy, -s * dx + c * dy]);
+        self.p.kin[k as usize] = MEMBER;
+        self.p.body[k as usize] = b as u32;
+    }
+
+    /// Finish construction: group bonds by law, build adjacency and the first neighbour list.
+    /// Call after all particles, bodies and bonds exist, before effects and `prepare`.
+    pub fn finalize(&mut self) {
+        self.bonds.finalize();
+        let n = self.p.len();
+        let mut deg = vec![0u32; n + 1];
+        for c in &self.bonds.core {
+            deg[c.i as usize + 1] += 1;
+            deg[c.j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            deg[k + 1] += deg[k];
+        }
+        let mut fill = deg.clone();
+        self.adj = vec![(0, 0); self.bonds.len() * 2];
+        for (b, c) in self.bonds.core.iter().enumerate() {
+            self.adj[fill[c.i as usize] as usize] = (c.j, b as u32);
+            fill[c.i as usize] += 1;
+            self.adj[fill[c.j as usize] as usize] = (c.i, b as u32);
+            fill[c.j as usize] += 1;
+        }
+        self.adj_start = deg;
+        let rmin = self.p.r.iter().cloned().fold(f64::MAX, f64::min);
+        if rmin.is_finite() {
+            self.skin = 0.3 * rmin;
+        }
+        self.rebuild_neighbours();
+    }
+
+    /// Bond indices of particle `k` with their partner.
+    pub fn bonds_of(&self, k: usize) -> &[(u32, u32)] {
+        &self.adj[self.adj_start[k] as usize..self.adj_start[k + 1] as usize]
+    }
+
+    fn intact_bond_between(&self, i: usize, j: usize) -> bool {
+        self.bonds_of(i).iter().any(|&(o, b)| o as usize == j && bond::carries_load(self.bonds.state[b as usize]))
+    }
+
+    /// Contact parameters for a pair, or None if such pairs do not interact when unbonded.
+    fn contact_params(&self, i: usize, j: usize) -> Option<(f64, f64, f64)> {
+        let p = &self.p;
+        if let Some(k) = self.cm.strip_kn {
+            return Some((k, 0.0, 0.0));
+        }
+        let (ri, rj) = (p.r[i], p.r[j]);
+        let a = 2.0 * ri.min(rj) * self.thickness;
+        match (p.mat[i], p.mat[j]) {
+            (PVB, PVB) => {
+                let kn = self.cm.pvb_emod / (ri + rj) * a;
+                Some((kn, kn / self.cm.pvb_kratio, self.cm.pvb_mu))
+            }
+            (GLASS, GLASS) => self.cm.glass,
+            _ => Some((self.cm.int_kn * a, self.cm.int_ks * a, self.cm.int_mu)),
+        }
+    }
+
+    /// Rebuild the Verlet list of unbonded candidate pairs, keeping shear forces of pairs that
+    /// stay in the list.
+    pub fn rebuild_neighbours(&mut self) {
+        let n = self.p.len();
+        let rmax = self.p.r.iter().cloned().fold(0.0, f64::max);
+        let skin = self.skin;
+        let mut grid = std::mem::take(&mut self.grid);
+        grid.build(&self.p.x, &self.p.y, 2.0 * rmax + skin);
+        std::mem::swap(&mut self.old_contacts, &mut self.contacts);
+        let mut fresh = std::mem::take(&mut self.contacts);
+        fresh.clear();
+        grid.for_each_pair(|i, j| {
+            let p = &self.p;
+            let cut = p.r[i] + p.r[j] + skin;
+            let (dx, dy) = (p.x[j] - p.x[i], p.y[j] - p.y[i]);
+            if dx * dx + dy * dy >= cut * cut {
+                return;
+            }
+            if !self.mobile(i) && !self.mobile(j) {
+                return;
+            }
+            if p.body[i] != NO_BODY && p.body[i] == p.body[j] {
+                return;
+            }
+            if self.intact_bond_between(i, j) {
+                return;
+            }
+            if let Some((kn, ks, mu)) = self.contact_params(i, j) {
+                fresh.push(Contact { i: i as u32, j: j as u32, kn, ks, mu, fs: 0.0 });
+            }
+        });
+        fresh.sort_unstable_by_key(|c| (c.i, c.j));
+        // carry shear forces over (both lists sorted by pair)
+        let old = &self.old_contacts;
+        let mut o = 0;
+        for c in fresh.iter_mut() {
+            while o < old.len() && (old[o].i, old[o].j) < (c.i, c.j) {
+                o += 1;
+            }
+            if o < old.len() && (old[o].i, old[o].j) == (c.i, c.j) {
+                c.fs = old[o].fs;
+            }
+        }
+        self.contacts = fresh;
+        self.grid = grid;
+        self.x_ref.clear();
+        self.x_ref.extend_from_slice(&self.p.x);
+        self.y_ref.clear();
+        self.y_ref.extend_from_slice(&self.p.y);
+        self.rebuild = false;
+        self.rebuilds += 1;
+        debug_assert_eq!(self.x_ref.len(), n);
+    }
+
+    /// Stable time step from mass and stiffness (physics-spec 4): min over particles and rigid
+    /// bodies of sqrt(m / k_tran) and sqrt(I / k_rot), with k summed over the bonds of the
+    /// particle plus an allowance of two contacts.
+    pub fn critical_dt(&self) -> f64 {
+        let n = self.p.len();
+        let mut kt = vec![0.0; n];
+        let mut kr = vec![0.0; n];
+        let visco = self.pvb_maxwell.map(|(g, _)| 1.0 + g).unwrap_or(1.0);
+        for b in 0..self.bonds.len() {
+            if !bond::carries_load(self.bonds.state[b]) {
+                continue;
+            }
+            let c = &self.bonds.core[b];
+            let e = &self.bonds.ext[b];
+            let scale = if self.bonds.law[b] == Law::Soft { visco } else { 1.0 };
+            let k = (c.kn_a + e.ks_a) * scale;
+            for (a, o) in [(c.i as usize, c.j as usize), (c.j as usize, c.i as usize)] {
+                let arm = c.d0 * self.p.r[a] / (self.p.r[a] + self.p.r[o]);
+                kt[a] += k;
+                kr[a] += (e.kn_i + e.ks_a * arm * arm) * scale;
+            }
+        }
+        for k in 0..n {
+            let (kn, ks, _) = self.contact_params(k, k).unwrap_or((0.0, 0.0, 0.0));
+            kt[k] += 2.0 * (kn + ks);
+            kr[k] += 2.0 * ks * self.p.r[k] * self.p.r[k];
+        }
+        let mut dt = f64::MAX;
+        for k in 0..n {
+            if self.p.kin[k] != DYNAMIC {
+                continue;
+            }
+            if kt[k] > 0.0 {
+                dt = dt.min((self.p.m[k] / kt[k]).sqrt());
+            }
+            if kr[k] > 0.0 {
+                dt = dt.min((self.p.inertia[k] / kr[k]).sqrt());
+            }
+        }
+        for b in &self.bodies {
+            if b.kin != DYNAMIC {
+                continue;
+            }
+            let (mut t, mut r) = (0.0, 0.0);
+            for (k, &mbr) in b.members.iter().enumerate() {
+                let l = b.local[k];
+                t += kt[mbr as usize];
+                r += kr[mbr as usize] + kt[mbr as usize] * (l[0] * l[0] + l[1] * l[1]);
+            }
+            if t > 0.0 {
+                dt = dt.min((b.m / t).sqrt());
+            }
+            if r > 0.0 {
+                dt = dt.min((b.inertia / r).sqrt());
+            }
+        }
+        dt
+    }
+
+    /// Fix the time step and derived law constants. Call after effects' set-up.
+    pub fn prepare(&mut self, dt: f64) {
+        self.dt = dt;
+        if let (Some(law), Some((g, tau))) = (self.soft_law.as_mut(), self.pvb_maxwell) {
+            let e = (-dt / tau).exp();
+            law.maxwell = Some((e, g * (1.0 - e) / (dt / tau)));
+            for b in self.bonds.soft.clone() {
+                self.bonds.ext[b].un_prev = 0.0;
+                self.bonds.ext[b].h = 0.0;
+            }
+        }
+    }
+
+    /// Current grip speed, mm/s (linear ramp over `ramp_steps`).
+    #[inline]
+    pub fn grip_speed(&self) -> f64 {
+        let g = &self.grips;
+        if self.steps < g.ramp_steps {
+            g.speed * (self.steps + 1) as f64 / g.ramp_steps as f64
+        } else {
+            g.speed
+        }
+    }
+
+    /// Advance one time step.
+    pub fn step(&mut self, effects: &[Box<dyn Effect>]) {
+        let n = self.p.len();
+        self.p.fx[..n].fill(0.0);
+        self.p.fy[..n].fill(0.0);
+        self.p.tq[..n].fill(0.0);
+        self.bond_forces();
+        self.contact_forces();
+        for e in effects {
+            e.step(self);
+        }
+        self.integrate();
+        self.steps += 1;
+        self.time += self.dt;
+        if self.rebuild {
+            self.rebuild_neighbours();
+        }
+    }
+
+    fn bond_forces(&mut self) {
+        let dt = self.dt;
+        let mut broke = 0u64;
+        let Bonds { core, ext, state, soft, parallel, spring, .. } = &mut self.bonds;
+        let p = &mut self.p;
+        if let Some(law) = self.soft_law {
+            for b in soft.clone() {
+                let st = state[b];
+                if !bond::carries_load(st) {
+                    continue;
+                }
+                let c = &core[b];
+                let (i, j) = (c.i as usize, c.j as usize);
+                let k = pair_kin(p, i, j, dt);
+                let o = soft_bond::update(c, &mut ext[b], st, k.d - c.d0, k.dus, k.theta, &law);
+                state[b] = o.state;
+                if bond::carries_load(o.state) {
+                    apply(p, i, j, &k, o.t, o.fs, o.m);
+                } else {
+                    broke += 1;
+                }
+            }
+        }
+        let mcf = self.pb_mcf;
+        for b in parallel.clone() {
+            if state[b] != bond::INTACT {
+                continue;
+            }
+            let c = &core[b];
+            let (i, j) = (c.i as usize, c.j as usize);
+            let k = pair_kin(p, i, j, dt);
+            let o: LawOut = parallel_bond::update(c, &mut ext[b], k.d - c.d0, k.dus, k.theta, mcf);
+            state[b] = o.state;
+            if o.state == bond::INTACT {
+                apply(p, i, j, &k, o.t, o.fs, o.m);
+            } else {
+                broke += 1;
+            }
+        }
+        // central springs: no shear, no moment, no lever arms -> the lean kernel of the benchmark
+        let (px, py, fx, fy) = (&p.x, &p.y, &mut p.fx, &mut p.fy);
+        for b in spring.clone() {
+            if state[b] != bond::INTACT {
+                continue;
+            }
+            let c = &core[b];
+            let (i, j) = (c.i as usize, c.j as usize);
+            let dx = px[j] - px[i];
+            let dy = py[j] - py[i];
+            let d = (dx * dx + dy * dy).sqrt();
+            match spring::tension(c, d - c.d0) {
+                Some(t) => {
+                    let f = t / d;
+                    fx[i] += f * dx;
+                    fy[i] += f * dy;
+                    fx[j] -= f * dx;
+                    fy[j] -= f * dy;
+                }
+                None => {
+                    state[b] = bond::BROKEN_TENSION;
+                    broke += 1;
+                }
+            }
+        }
+        if broke > 0 {
+            self.broken_count += broke;
+            // the freed pairs must enter the contact list
+            self.rebuild = true;
+        }
+    }
+
+    fn contact_forces(&mut self) {
+        let dt = self.dt;
+        let p = &mut self.p;
+        for c in self.contacts.iter_mut() {
+            let (i, j) = (c.i as usize, c.j as usize);
+            let dx = p.x[j] - p.x[i];
+            let dy = p.y[j] - p.y[i];
+            let d2 = dx * dx + dy * dy;
+            let rs = p.r[i] + p.r[j];
+            if d2 >= rs * rs {
+                c.fs = 0.0;
+                continue;
+            }
+            let k = pair_kin(p, i, j, dt);
+            if let Some((fn_, fs)) = linear::update(c, rs - k.d, k.dus) {
+                apply(p, i, j, &k, -fn_, fs, 0.0);
+            }
+        }
+    }
+
+    fn integrate(&mut self) {
+        let dt = self.dt;
+        let alpha = self.damping;
+        let v_grip = self.grip_speed();
+        let (mut pulled, mut fixed) = (0.0, 0.0);
+        // rigid bodies gather their members' forces
+        for b in self.bodies.iter_mut() {
+            let (mut fx, mut fy, mut tq) = (0.0, 0.0, 0.0);
+            for &k in &b.members {
+                let k = k as usize;
+                fx += self.p.fx[k];
+                fy += self.p.fy[k];
+                tq += (self.p.x[k] - b.x) * self.p.fy[k] - (self.p.y[k] - b.y) * self.p.fx[k] + self.p.tq[k];
+            }
+            b.fx = fx;
+            b.fy = fy;
+            b.tq = tq;
+            match b.kin {
+                PULLED => pulled -= fx,
+                FIXED => fixed += fx,
+                _ => {}
+            }
+        }
+        let half_skin2 = 0.25 * self.skin * self.skin;
+        let mut moved = false;
+        let p = &mut self.p;
+        for k in 0..p.len() {
+            match p.kin[k] {
+                DYNAMIC => {
+                    p.vx[k] += damped(p.fx[k], p.vx[k], alpha) / p.m[k] * dt;
+                    p.vy[k] += damped(p.fy[k], p.vy[k], alpha) / p.m[k] * dt;
+                    p.w[k] += damped(p.tq[k], p.w[k], alpha) / p.inertia[k] * dt;
+                    p.x[k] += p.vx[k] * dt;
+                    p.y[k] += p.vy[k] * dt;
+                    p.th[k] += p.w[k] * dt;
+                }
+                PULLED => {
+                    pulled -= p.fx[k];
+                    p.vx[k] = v_grip;
+                    p.vy[k] = 0.0;
+                    p.w[k] = 0.0;
+                    p.x[k] += v_grip * dt;
+                }
+                FIXED => {
+                    fixed += p.fx[k];
+                    p.vx[k] = 0.0;
+                    p.vy[k] = 0.0;
+                    p.w[k] = 0.0;
+                }
+                _ => continue,
+            }
+            let (ux, uy) = (p.x[k] - self.x_ref[k], p.y[k] - self.y_ref[k]);
+            moved |= ux * ux + uy * uy > half_skin2;
+        }
+        for b in self.bodies.iter_mut() {
+            match b.kin {
+                DYNAMIC => {
+                    b.vx += damped(b.fx, b.vx, alpha) / b.m * dt;
+                    b.vy += damped(b.fy, b.vy, alpha) / b.m * dt;
+                    b.w += damped(b.tq, b.w, alpha) / b.inertia * dt;
+                    b.x += b.vx * dt;
+                    b.y += b.vy * dt;
+                    b.th += b.w * dt;
+                }
+                PULLED => {
+                    b.vx = v_grip;
+                    b.vy = 0.0;
+                    b.w = 0.0;
+                    b.x += v_grip * dt;
+                }
+                _ => continue,
+            }
+            let (c, s) = (b.th.cos(), b.th.sin());
+            for (m, &k) in b.members.iter().enumerate() {
+                let k = k as usize;
+                let [lx, ly] = b.local[m];
+                let (ox, oy) = (c * lx - s * ly, s * lx + c * ly);
+                p.x[k] = b.x + ox;
+                p.y[k] = b.y + oy;
+                p.vx[k] = b.vx - b.w * oy;
+                p.vy[k] = b.vy + b.w * ox;
+                p.th[k] = b.th;
+                p.w[k] = b.w;
+                let (ux, uy) = (p.x[k] - self.x_ref[k], p.y[k] - self.y_ref[k]);
+                moved |= ux * ux + uy * uy > half_skin2;
+            }
+        }
+        self.grips.pulled_force = pulled;
+        self.grips.fixed_force = fixed;
+        self.grips.displacement += v_grip * dt;
+        if moved {
+            self.rebuild = true;
+        }
+    }
+
+    /// Kinetic energy of all free degrees of freedom (particles and dynamic bodies), N mm.
+    /// Velocities are the half-step ones (an O(dt) estimate, enough for a ratio).
+    pub fn kinetic_energy(&self) -> f64 {
+        let p = &self.p;
+        let mut e = 0.0;
+        for k in 0..p.len() {
+            if p.kin[k] == DYNAMIC {
+                e += 0.5 * p.m[k] * (p.vx[k] * p.vx[k] + p.vy[k] * p.vy[k]) + 0.5 * p.inertia[k] * p.w[k] * p.w[k];
+            }
+        }
+        for b in &self.bodies {
+            if b.kin == DYNAMIC {
+                e += 0.5 * b.m * (b.vx * b.vx + b.vy * b.vy) + 0.5 * b.inertia * b.w * b.w;
+            }
+        }
+        e
+    }
+
+    /// Elastic energy stored in intact bonds and contacts, N mm.
+    pub fn strain_energy(&self) -> f64 {
+        let p = &self.p;
+        let mut e = 0.0;
+        for b in 0..self.bonds.len() {
+            if !bond::carries_load(self.bonds.state[b]) {
+                continue;
+            }
+            let c = &self.bonds.core[b];
+            let x = &self.bonds.ext[b];
+            let (i, j) = (c.i as usize, c.j as usize);
+            let d = ((p.x[j] - p.x[i]).powi(2) + (p.y[j] - p.y[i]).powi(2)).sqrt();
+            let un = d - c.d0;
+            e += 0.5 * c.kn_a * un * un;
+            if self.bonds.law[b] != Law::Spring {
+                let th = p.th[j] - p.th[i];
+                e += 0.5 * x.kn_i * th * th;
+                if x.ks_a > 0.0 {
+                    e += 0.5 * x.fs * x.fs / x.ks_a;
+                }
+            }
+        }
+        for c in &self.contacts {
+            let (i, j) = (c.i as usize, c.j as usize);
+            let d = ((p.x[j] - p.x[i]).powi(2) + (p.y[j] - p.y[i]).powi(2)).sqrt();
+            let g = p.r[i] + p.r[j] - d;
+            if g > 0.0 {
+                e += 0.5 * c.kn * g * g;
+                if c.ks > 0.0 {
+                    e += 0.5 * c.fs * c.fs / c.ks;
+                }
+            }
+        }
+        e
+    }
+
+    // ----- effect API (set-up time only) ---------------------------------------------------
+
+    /// Indices of glass-PVB bonds.
+    pub fn adhesion_bonds(&self) -> Vec<usize> {
+        (0..self.bonds.len()).filter(|&b| self.bonds.class[b] == GLASS_PVB).collect()
+    }
+
+    fn glass_end(&self, b: usize) -> usize {
+        let c = &self.bonds.core[b];
+        if self.p.mat[c.i as usize] == GLASS {
+            c.i as usize
+        } else {
+            c.j as usize
+        }
+    }
+
+    /// Distance (mm) from the glass particle of bond `b` to the nearest crack face of its sheet.
+    pub fn bond_crack_distance_mm(&self, b: usize) -> f64 {
+        let g = self.glass_end(b);
+        let (sheet, x) = (self.p.sheet[g], self.p.x[g]);
+        self.cracks.iter().filter(|c| c.0 == sheet).map(|c| (x - c.1).abs()).fold(f64::INFINITY, f64::min)
+    }
+
+    /// Distance (mm) from the glass particle of bond `b` to the nearest crack face or specimen end.
+    pub fn bond_edge_distance_mm(&self, b: usize) -> f64 {
+        let x = self.p.x[self.glass_end(b)];
+        self.bond_crack_distance_mm(b).min(x).min(self.length - x)
+    }
+
+    /// Remove a bond before loading.
+    pub fn remove_bond(&mut self, b: usize) {
+        if bond::carries_load(self.bonds.state[b]) {
+            self.bonds.state[b] = bond::REMOVED;
+            self.removed_by_effects += 1;
+            self.rebuild = true;
+        }
+    }
+
+    /// Multiply a bond's tensile strength and cohesion.
+    pub fn scale_bond_strength(&mut self, b: usize, factor: f64) {
+        self.bonds.ext[b].ten *= factor;
+        self.bonds.ext[b].coh *= factor;
+    }
+
+    /// Multiply PVB stiffness (bonds and contacts) and bond strength by `factor`.
+    pub fn scale_pvb_stiffness(&mut self, factor: f64) {
+        for b in self.bonds.soft.clone() {
+            let (c, e) = (&mut self.bonds.core[b], &mut self.bonds.ext[b]);
+            c.kn_a *= factor;
+            e.ks_a *= factor;
+            e.kn_i *= factor;
+            e.ten *= factor;
+            e.coh *= factor;
+        }
+        self.cm.pvb_emod *= factor;
+        self.rebuild = true;
+    }
+
+    /// Switch on compressive glass-glass contact with `stiffness_factor` times the lattice
+    /// stiffness and friction `mu`.
+    pub fn enable_glass_contact(&mut self, stiffness_factor: f64, mu: f64) {
+        let (kn, ks) = self.glass_hex;
+        self.cm.glass = Some((stiffness_factor * kn, stiffness_factor * ks, mu));
+        self.rebuild = true;
+    }
+
+    /// Add a Maxwell branch to every PVB soft bond.
+    pub fn set_pvb_maxwell(&mut self, ratio: f64, tau_s: f64) {
+        self.pvb_maxwell = if ratio > 0.0 { Some((ratio, tau_s)) } else { None };
+    }
+
+    /// Apply pending set-up changes (rebuild the neighbour list if effects asked for it).
+    pub fn settle_setup(&mut self) {
+        if self.rebuild {
+            self.rebuild_neighbours();
+        }
+    }
+}
+
+/// Cundall local damping of one degree of freedom: F (1 - alpha sign(F v)).
+#[inline(always)]
+fn damped(f: f64, v: f64, alpha: f64) -> f64 {
+    let s = f * v;
+    if s > 0.0 {
+        f * (1.0 - alpha)
+    } else if s < 0.0 {
+        f * (1.0 + alpha)
+    } else {
+        f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn local_damping_opposes_motion_only() {
+        assert_eq!(damped(1.0, 1.0, 0.7), 1.0 * 0.3);
+        assert_eq!(damped(1.0, -1.0, 0.7), 1.7);
+        assert_eq!(damped(1.0, 0.0, 0.7), 1.0);
+        assert_eq!(damped(-2.0, 1.0, 0.5), -3.0);
+    }
+}
