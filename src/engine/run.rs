@@ -54,7 +54,8 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
     let every = (est / raw_points as u64).max(1);
     let mut raw = Curve::default();
     let (mut acc_f, mut acc_fixed, mut acc_n) = (0.0, 0.0, 0u64);
-    let (mut ratio_max, mut ratio_sum, mut ratio_n) = (0.0f64, 0.0, 0u64);
+    // kinetic / strain energy ratio per record (NaN during the ramp), summarised before failure
+    let mut ratios: Vec<f64> = Vec::with_capacity(raw_points + 1);
     let (mut imb_sum, mut imb_n) = (0.0, 0u64);
     let mut snapshots = Vec::new();
     let snap_at: Vec<f64> = match plan.snapshots {
@@ -63,8 +64,11 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
         s => (0..s).map(|k| plan.displacement_mm * k as f64 / (s - 1) as f64).collect(),
     };
     let mut next_snap = 0;
-    let mut peak_f = 0.0f64;
-    let mut peak_disp = 0.0;
+    // failure watch on a running mean of the force (DEM force records are noisy)
+    let window = (raw_points / 100).max(3);
+    let mut recent = std::collections::VecDeque::with_capacity(window + 1);
+    let mut peak_smooth = 0.0f64;
+    let mut below_since: Option<f64> = None;
     let mut stop_reason = "displacement_limit";
     let progress_every = (est / 200).max(1);
     let t_loop = Instant::now();
@@ -89,25 +93,27 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
             raw.force_n.push(f);
             raw.strain.push(measure.strain(d));
             raw.stress_mpa.push(measure.stress(&w, f));
+            let se = w.strain_energy();
+            ratios.push(if w.steps > w.grips.ramp_steps && se > 0.0 { w.kinetic_energy() / se } else { f64::NAN });
             if w.steps > w.grips.ramp_steps {
-                let se = w.strain_energy();
-                if se > 0.0 {
-                    let r = w.kinetic_energy() / se;
-                    ratio_max = ratio_max.max(r);
-                    ratio_sum += r;
-                    ratio_n += 1;
-                }
                 imb_sum += (f - ff).abs();
                 imb_n += 1;
             }
-            if f > peak_f {
-                peak_f = f;
-                peak_disp = d;
+            recent.push_back(f);
+            if recent.len() > window {
+                recent.pop_front();
             }
-            // stop early once the specimen has clearly failed (load gone for 2 % of the run)
-            if peak_f > 0.0 && f < 0.03 * peak_f && d > peak_disp + 0.02 * plan.displacement_mm {
-                stop_reason = "failure";
-                break;
+            let mean = recent.iter().sum::<f64>() / recent.len() as f64;
+            peak_smooth = peak_smooth.max(mean);
+            // stop early once the load has stayed below 5 % of its peak for 2 % of the run
+            if peak_smooth > 0.0 && mean < 0.05 * peak_smooth {
+                let since = *below_since.get_or_insert(d);
+                if d - since > 0.02 * plan.displacement_mm {
+                    stop_reason = "failure";
+                    break;
+                }
+            } else {
+                below_since = None;
             }
         }
         if w.steps % progress_every == 0 {
@@ -125,6 +131,12 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
     let debonded = debonded_length(&w, &glass_with_adhesion);
     let delaminated = broken.glass_pvb_initial > 0 && (broken.glass_pvb_tension + broken.glass_pvb_shear) * 50 > broken.glass_pvb_initial;
     let metrics = metrics::compute(&raw, plan.modulus_window_strain, delaminated);
+    // quasi-static check over the loading history up to failure (the snap-back after a tear is
+    // dynamic by nature and says nothing about the loading rate)
+    let upto = metrics::failure_index(&raw.force_n).unwrap_or(ratios.len()).min(ratios.len());
+    let pre: Vec<f64> = ratios[..upto].iter().copied().filter(|r| r.is_finite()).collect();
+    let ratio_max = pre.iter().copied().fold(0.0, f64::max);
+    let ratio_mean = if pre.is_empty() { 0.0 } else { pre.iter().sum::<f64>() / pre.len() as f64 };
     rec.progress(1.0, w.grips.displacement, w.grips.pulled_force);
     let fmax = raw.force_n.iter().cloned().fold(0.0, f64::max).max(1e-12);
     Ok(RunResult {
@@ -142,7 +154,7 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
             particles: w.p.len(),
             rigid_bodies: w.bodies.len(),
             kinetic_to_strain_energy_max: ratio_max,
-            kinetic_to_strain_energy_mean: if ratio_n > 0 { ratio_sum / ratio_n as f64 } else { 0.0 },
+            kinetic_to_strain_energy_mean: ratio_mean,
             grip_force_imbalance: if imb_n > 0 { imb_sum / imb_n as f64 / fmax } else { 0.0 },
             wall_time_s,
             setup_time_s,

@@ -1,5 +1,5 @@
 //! Expansive (radius-growth) packing of PVB disks, as in the paper (section 2.1): N disks with
-//! radii uniform in [r_min, r_max] are dropped at seeded random positions with radii halved, then
+//! radii uniform in [r_min, r_max] are dropped at seeded random (stratified) positions with radii halved, then
 //! grown in stages to full size while overlaps are relaxed, until the target porosity
 //! n = 1 - sum(pi r^2) / A is reached by construction:
 //!
@@ -36,6 +36,22 @@ pub struct Domain<'a> {
     pub obstacles: &'a [(f64, f64, f64)],
 }
 
+/// Area (mm^2) of the disk of centre height `yc` and radius `r` lying between heights y0 < y1.
+pub fn disk_area_in_band(yc: f64, r: f64, y0: f64, y1: f64) -> f64 {
+    // area of the disk above the line y = a (a circular cap)
+    let above = |a: f64| -> f64 {
+        if a <= yc - r {
+            std::f64::consts::PI * r * r
+        } else if a >= yc + r {
+            0.0
+        } else {
+            let d = a - yc; // signed distance of the chord from the centre
+            r * r * (d / r).acos() - d * (r * r - d * d).sqrt()
+        }
+    };
+    above(y0) - above(y1)
+}
+
 /// Number of disks for a target porosity.
 pub fn count_for(area: f64, porosity: f64, r_min: f64, r_max: f64) -> usize {
     let r2 = if r_max > r_min { (r_max.powi(3) - r_min.powi(3)) / (3.0 * (r_max - r_min)) } else { r_min * r_min };
@@ -47,8 +63,27 @@ pub fn pack(dom: &Domain, r_min: f64, r_max: f64, porosity: f64, seed: u64) -> P
     let n = count_for(dom.area, porosity, r_min, r_max);
     let mut rng = Rng::new(seed);
     let rf: Vec<f64> = (0..n).map(|_| rng.range(r_min, r_max)).collect();
-    let mut x: Vec<f64> = (0..n).map(|_| rng.range(dom.x0 + r_max, dom.x1 - r_max)).collect();
-    let mut y: Vec<f64> = (0..n).map(|_| rng.range(dom.y0 + r_max.min(0.5 * (dom.y1 - dom.y0)), dom.y1 - r_max.min(0.5 * (dom.y1 - dom.y0)))).collect();
+    // Stratified start: one disk per cell of a grid of >= N equal cells (cells chosen at random,
+    // position jittered inside), so the density is uniform at scales above a few disks and the
+    // growth cannot leave large voids next to jammed clusters.
+    let (xa, xb) = (dom.x0 + r_max, dom.x1 - r_max);
+    let ymid = 0.5 * (dom.y0 + dom.y1);
+    let (ya, yb) = ((dom.y0 + r_max).min(ymid), (dom.y1 - r_max).max(ymid));
+    let (w, h) = ((xb - xa).max(1e-9), (yb - ya).max(1e-9));
+    let ny = ((n as f64 * h / w).sqrt().round() as usize).max(1);
+    let nx = n.div_ceil(ny);
+    let mut cells: Vec<usize> = (0..nx * ny).collect();
+    for k in (1..cells.len()).rev() {
+        let j = (rng.next_u64() % (k as u64 + 1)) as usize;
+        cells.swap(k, j);
+    }
+    let (cw, ch) = (w / nx as f64, h / ny as f64);
+    let mut x: Vec<f64> = Vec::with_capacity(n);
+    let mut y: Vec<f64> = Vec::with_capacity(n);
+    for &c in &cells[..n] {
+        x.push(xa + ((c % nx) as f64 + rng.uniform()) * cw);
+        y.push(ya + ((c / nx) as f64 + rng.uniform()) * ch);
+    }
     let nob = dom.obstacles.len();
     let mut r = vec![0.0; n];
     let mut ax = vec![0.0; n + nob];
@@ -120,6 +155,14 @@ pub fn pack(dom: &Domain, r_min: f64, r_max: f64, porosity: f64, seed: u64) -> P
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn band_area_of_a_disk() {
+        let pi = std::f64::consts::PI;
+        assert!((disk_area_in_band(0.0, 1.0, -2.0, 2.0) - pi).abs() < 1e-12);
+        assert!((disk_area_in_band(0.0, 1.0, 0.0, 2.0) - pi / 2.0).abs() < 1e-12);
+        assert!((disk_area_in_band(0.0, 1.0, 1.0, 2.0)).abs() < 1e-12);
+    }
 
     #[test]
     fn reaches_the_porosity_and_is_deterministic() {

@@ -71,7 +71,8 @@ pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError
             let (sites, _) = hex::block(xa, xb, y0, dir, rows, rg_nom);
             let (m_disk, i_disk) = materials::disk_mass(rg, plan.glass.density_kg_m3, plan.mass_scale, t);
             let body = if rigid {
-                let m = plan.mass_scale * plan.glass.density_kg_m3 * materials::KG_M3 * (xb - xa) * hg * t;
+                // physical mass: a rigid fragment never limits the time step, so it is not scaled
+                let m = plan.glass.density_kg_m3 * materials::KG_M3 * (xb - xa) * hg * t;
                 let yc = if sheet == 0 { -0.5 * hg } else { ti + 0.5 * hg };
                 w.bodies.push(Body {
                     x: 0.5 * (xa + xb),
@@ -115,7 +116,11 @@ pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError
 
     // ---- PVB packing between the interface rows
     let rmax_g = obstacles.iter().map(|o| o.2).fold(0.0, f64::max);
-    let dom = expansive::Domain { x0: 0.0, x1: len, y0: -rmax_g, y1: ti + rmax_g, area: len * ti, obstacles: &obstacles };
+    // the PVB fills the space between the bumpy glass surfaces: the band between the interface
+    // rows' centres minus the glass inside it (so the porosity is the true void fraction)
+    let (y0, y1) = (-rmax_g, ti + rmax_g);
+    let glass_in_band: f64 = obstacles.iter().map(|&(_, yc, r)| expansive::disk_area_in_band(yc, r, y0, y1)).sum();
+    let dom = expansive::Domain { x0: 0.0, x1: len, y0, y1, area: len * (y1 - y0) - glass_in_band, obstacles: &obstacles };
     let pk = expansive::pack(&dom, plan.sizes.pvb_r_min_mm, plan.sizes.pvb_r_max_mm, plan.pvb.porosity, plan.seed);
     for k in 0..pk.x.len() {
         let (m, i) = materials::disk_mass(pk.r[k], plan.pvb.density_kg_m3, plan.mass_scale, t);

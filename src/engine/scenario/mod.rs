@@ -33,7 +33,9 @@ impl Measure {
         match *self {
             Measure::Laminate { b, t_i, .. } => force / (b * t_i),
             Measure::Ut { l0, t, w0, x_left, band } => {
-                let wc = ut::mid_width(w, x_left, l0, band).max(1e-9);
+                // a torn strip has no width at mid-gauge: the floor keeps the stress finite (and
+                // the force is then near zero anyway)
+                let wc = ut::mid_width(w, x_left, l0, band).max(band);
                 force * w0 / (wc * wc * t)
             }
         }
