@@ -1,0 +1,878 @@
+// fraglam results page: submit an MTCT sweep, watch it run, and look at its results.
+// Plain JS against the REST API (notes/api-contract.md): stress-strain curves per
+// (cracks, adhesion) case like the paper's Fig. 6, initial modulus against N50 like Fig. 7,
+// and a specimen snapshot like Fig. 5. Plots are uPlot (static/vendor/uplot, vendored).
+'use strict';
+
+(() => {
+  const $ = (id) => document.getElementById(id);
+
+  // Fixed order of the four (cracks, adhesion) combinations, so plots do not move around.
+  const COMBOS = [
+    ['aligned', 'calibrated'],
+    ['aligned', 'shared_nodes'],
+    ['offset', 'calibrated'],
+    ['offset', 'shared_nodes'],
+  ];
+  // Fig. 7 lines: colour = crack layout, dash = adhesion model.
+  const COMBO_STYLE = {
+    'aligned|calibrated': { stroke: '#1f5fa8', dash: null },
+    'aligned|shared_nodes': { stroke: '#1f5fa8', dash: [7, 4] },
+    'offset|calibrated': { stroke: '#c2571a', dash: null },
+    'offset|shared_nodes': { stroke: '#c2571a', dash: [7, 4] },
+  };
+  // N50 colour ramp (dark blue -> green -> ochre -> red), interpolated by rank of N50.
+  const RAMP = [[31, 59, 115], [42, 127, 184], [58, 161, 126], [201, 162, 39], [217, 87, 43]];
+  // Snapshot colours (legend in style.css uses the same values).
+  const C = {
+    bg: '#ffffff',
+    fragFill: '#d5dfea',
+    fragEdge: '#4f6275',
+    glass: '#8fa6bf',
+    pvb: '#f28e2b',
+    debond: '#e3001b', // broken glass-PVB bond
+    tear: '#5a0a3c', // torn PVB-PVB bond
+    window: '#1b1f24',
+  };
+  const POLL_MS = 1000;
+  const LIST_MS = 3000;
+
+  const state = {
+    sweepId: null,
+    sweep: null,
+    doneKey: '', // done job ids; curves are refetched when it changes
+    modulusKey: '',
+    pollTimer: null,
+    listTimer: null,
+    jobs: new Map(), // job id -> job JSON with result (snapshots)
+    snapJobId: null,
+    snapIndex: 0,
+    snapCentreMm: null, // detail window centre; null = automatic (crack nearest mid-length)
+    overviewView: null,
+  };
+  const plots = { curves: [], modulus: null };
+  // Hook for the browser test and for poking around in the console.
+  window.fraglam = { state, plots };
+
+  // ---------- API ----------
+
+  class ApiError extends Error {
+    constructor(code, message, field, status) {
+      super(message);
+      this.code = code;
+      this.field = field || null;
+      this.status = status || 0;
+    }
+  }
+
+  async function api(method, path, body) {
+    const opt = { method, headers: { Accept: 'application/json' } };
+    if (body !== undefined) {
+      opt.headers['Content-Type'] = 'application/json';
+      opt.body = JSON.stringify(body);
+    }
+    let res;
+    try {
+      res = await fetch(path, opt);
+    } catch (e) {
+      throw new ApiError('network', `cannot reach the server (${e.message})`);
+    }
+    const text = await res.text();
+    let data = null;
+    try {
+      data = text ? JSON.parse(text) : null;
+    } catch (_) {
+      data = null;
+    }
+    if (!res.ok) {
+      const e = data && data.error ? data.error : { code: `http_${res.status}`, message: text.slice(0, 300) || res.statusText };
+      throw new ApiError(e.code, e.message, e.field, res.status);
+    }
+    if (data === null) throw new ApiError('bad_response', `${method} ${path} did not return JSON`);
+    return data;
+  }
+
+  function setStatus(msg, isError) {
+    const el = $('status');
+    el.textContent = msg || '';
+    el.classList.toggle('bad', !!isError);
+  }
+
+  // ---------- tabs ----------
+
+  function initTabs() {
+    const tabs = [$('tab-sweeps'), $('tab-validation')];
+    for (const t of tabs) {
+      t.addEventListener('click', () => {
+        for (const u of tabs) {
+          const on = u === t;
+          u.setAttribute('aria-selected', String(on));
+          $(u.getAttribute('aria-controls')).hidden = !on;
+        }
+        if (t.id === 'tab-sweeps') resizeAll();
+      });
+    }
+  }
+
+  // ---------- form ----------
+
+  // Form field -> element to mark when the API names that field.
+  function fieldElement(field) {
+    if (!field) return null;
+    const f = String(field);
+    if (f.startsWith('n50') || f === 'base.n50') return $('f-n50');
+    if (f.startsWith('cracks') || f === 'base.cracks') return $('f-cracks');
+    if (f.startsWith('adhesion') || f === 'base.adhesion') return $('f-adhesion');
+    if (f === 'base.resolution') return $('f-resolution');
+    if (f === 'base.displacement_mm') return $('f-displacement');
+    if (f === 'name') return $('f-name');
+    return null;
+  }
+
+  function clearFormError() {
+    const box = $('form-error');
+    box.hidden = true;
+    box.textContent = '';
+    for (const el of document.querySelectorAll('#sweep-form .invalid')) el.classList.remove('invalid');
+  }
+
+  function showFormError(err) {
+    clearFormError();
+    const box = $('form-error');
+    if (err.field) {
+      const f = document.createElement('code');
+      f.className = 'field';
+      f.textContent = err.field;
+      box.append(f, ' ');
+    }
+    box.append(document.createTextNode(err.message || 'request failed'));
+    if (err.code) {
+      const c = document.createElement('span');
+      c.className = 'code';
+      c.textContent = err.status ? `${err.code} · ${err.status}` : err.code;
+      box.append(' ', c);
+    }
+    box.hidden = false;
+    const el = fieldElement(err.field);
+    if (el) el.classList.add('invalid');
+  }
+
+  function checked(name) {
+    return [...document.querySelectorAll(`#sweep-form input[name="${name}"]:checked`)].map((i) => i.value);
+  }
+
+  // Parse the N50 list; an entry that is not a number is reported with its index like the API does.
+  function parseN50(text) {
+    const parts = text.split(/[,;\s]+/).filter((s) => s.length > 0);
+    if (parts.length === 0) throw new ApiError('invalid_input', 'give at least one N50 value', 'n50');
+    return parts.map((s, i) => {
+      const v = Number(s);
+      if (!Number.isFinite(v)) throw new ApiError('invalid_input', `"${s}" is not a number`, `n50[${i}]`);
+      return v;
+    });
+  }
+
+  function buildSweepRequest() {
+    const n50 = parseN50($('f-n50').value);
+    const cracks = checked('cracks');
+    const adhesion = checked('adhesion');
+    if (cracks.length === 0) throw new ApiError('invalid_input', 'choose at least one crack layout', 'cracks');
+    if (adhesion.length === 0) throw new ApiError('invalid_input', 'choose at least one adhesion model', 'adhesion');
+    const base = { test: 'mtct', resolution: $('f-resolution').value };
+    const d = $('f-displacement').value.trim();
+    if (d !== '') {
+      const v = Number(d);
+      if (!Number.isFinite(v)) throw new ApiError('invalid_input', 'displacement is not a number', 'base.displacement_mm');
+      base.displacement_mm = v;
+    }
+    const req = { n50, cracks, adhesion, base };
+    const name = $('f-name').value.trim();
+    if (name) req.name = name;
+    return req;
+  }
+
+  function updateCaseCount() {
+    let n = 0;
+    try {
+      n = parseN50($('f-n50').value).length;
+    } catch (_) {
+      n = 0;
+    }
+    const cases = n * checked('cracks').length * checked('adhesion').length;
+    $('f-count').textContent = `${cases} case${cases === 1 ? '' : 's'}`;
+  }
+
+  async function onSubmit(ev) {
+    ev.preventDefault();
+    clearFormError();
+    let req;
+    try {
+      req = buildSweepRequest();
+    } catch (e) {
+      showFormError(e);
+      return;
+    }
+    const btn = $('f-submit');
+    btn.disabled = true;
+    try {
+      const r = await api('POST', '/api/sweeps', req);
+      setStatus(`sweep ${r.id} submitted: ${r.cases} cases`);
+      await refreshList();
+      selectSweep(r.id);
+    } catch (e) {
+      showFormError(e);
+    } finally {
+      btn.disabled = false;
+    }
+  }
+
+  function initForm() {
+    const form = $('sweep-form');
+    form.addEventListener('submit', onSubmit);
+    form.addEventListener('input', (ev) => {
+      updateCaseCount();
+      const el = ev.target.closest('.invalid');
+      if (el) el.classList.remove('invalid');
+    });
+    updateCaseCount();
+  }
+
+  // ---------- sweep list ----------
+
+  function countsText(counts, cases) {
+    const c = counts || {};
+    const done = c.done || 0;
+    const parts = [`${done}/${cases} done`];
+    if (c.running) parts.push(`${c.running} running`);
+    if (c.failed) parts.push(`${c.failed} failed`);
+    if (c.cancelled) parts.push(`${c.cancelled} cancelled`);
+    return parts.join(' · ');
+  }
+
+  async function refreshList() {
+    let data;
+    try {
+      data = await api('GET', '/api/sweeps');
+    } catch (e) {
+      setStatus(`sweep list: ${e.message}`, true);
+      return;
+    }
+    const ul = $('sweep-list');
+    ul.textContent = '';
+    const sweeps = (data.sweeps || []).slice().sort((a, b) => b.id - a.id);
+    if (sweeps.length === 0) {
+      const li = document.createElement('li');
+      li.className = 'muted';
+      li.textContent = 'none yet';
+      ul.append(li);
+    }
+    for (const s of sweeps) {
+      const li = document.createElement('li');
+      li.dataset.id = s.id;
+      if (s.id === state.sweepId) li.classList.add('sel');
+      const title = document.createElement('span');
+      title.className = 'name';
+      title.textContent = `#${s.id} ${s.name || ''}`.trim();
+      const sub = document.createElement('span');
+      sub.className = 'muted';
+      sub.textContent = countsText(s.counts, s.cases);
+      li.append(title, sub);
+      li.addEventListener('click', () => selectSweep(s.id));
+      ul.append(li);
+    }
+  }
+
+  function scheduleList() {
+    clearTimeout(state.listTimer);
+    state.listTimer = setTimeout(async () => {
+      await refreshList();
+      scheduleList();
+    }, LIST_MS);
+  }
+
+  // ---------- selected sweep ----------
+
+  function selectSweep(id) {
+    id = Number(id);
+    if (state.sweepId !== id) {
+      state.sweepId = id;
+      state.sweep = null;
+      state.doneKey = '';
+      state.modulusKey = '';
+      state.snapJobId = null;
+      state.snapCentreMm = null;
+      destroyPlots();
+    }
+    for (const li of document.querySelectorAll('#sweep-list li')) li.classList.toggle('sel', Number(li.dataset.id) === id);
+    history.replaceState(null, '', `#sweep=${id}`);
+    $('sweep-empty').hidden = true;
+    $('sweep-view').hidden = false;
+    clearTimeout(state.pollTimer);
+    pollSweep();
+  }
+
+  function finished(sweep) {
+    const c = sweep.counts || {};
+    return (c.queued || 0) + (c.running || 0) === 0;
+  }
+
+  async function pollSweep() {
+    const id = state.sweepId;
+    let sweep;
+    try {
+      sweep = await api('GET', `/api/sweeps/${id}`);
+    } catch (e) {
+      if (id !== state.sweepId) return;
+      setStatus(`sweep ${id}: ${e.message}`, true);
+      if (e.status !== 404) state.pollTimer = setTimeout(pollSweep, POLL_MS * 3);
+      return;
+    }
+    if (id !== state.sweepId) return;
+    state.sweep = sweep;
+    renderHead(sweep);
+    renderCases(sweep);
+    const done = sweep.cases.filter((c) => c.status === 'done').map((c) => c.job_id).sort((a, b) => a - b);
+    const key = done.join(',');
+    if (key !== state.doneKey) {
+      state.doneKey = key;
+      await refreshCurves(id);
+      if (id !== state.sweepId) return;
+    }
+    renderModulus(sweep);
+    renderSnapJobs(sweep);
+    if (finished(sweep)) {
+      setStatus(`sweep ${id} finished`);
+      $('sweep-view').dataset.state = 'finished';
+      refreshList();
+    } else {
+      $('sweep-view').dataset.state = 'running';
+      state.pollTimer = setTimeout(pollSweep, POLL_MS);
+    }
+  }
+
+  function renderHead(sweep) {
+    const n = sweep.cases.length;
+    $('sweep-title').textContent = `Sweep #${sweep.id}${sweep.name ? ' — ' + sweep.name : ''}`;
+    const p = typeof sweep.progress === 'number' ? sweep.progress : 0;
+    $('sweep-bar').style.width = `${(100 * Math.min(1, Math.max(0, p))).toFixed(1)}%`;
+    $('sweep-counts').textContent = countsText(sweep.counts, n);
+    $('sweep-cancel').hidden = finished(sweep);
+  }
+
+  const fmt = (v, d) => (typeof v === 'number' && Number.isFinite(v) ? v.toFixed(d) : '–');
+
+  function renderCases(sweep) {
+    const tb = document.querySelector('#case-table tbody');
+    tb.textContent = '';
+    const cases = sweep.cases.slice().sort((a, b) => comboIndex(a) - comboIndex(b) || a.n50 - b.n50);
+    for (const c of cases) {
+      const tr = document.createElement('tr');
+      tr.dataset.job = c.job_id;
+      if (c.job_id === state.snapJobId) tr.classList.add('sel');
+      const m = c.metrics || {};
+      const cells = [fmt(c.n50, 0), c.cracks, c.adhesion.replace('_', ' ')];
+      for (const t of cells) {
+        const td = document.createElement('td');
+        td.textContent = t;
+        tr.append(td);
+      }
+      const st = document.createElement('td');
+      st.className = `st ${c.status}`;
+      if (c.status === 'running') {
+        const bar = document.createElement('span');
+        bar.className = 'mini';
+        const fill = document.createElement('span');
+        fill.style.width = `${(100 * (c.progress || 0)).toFixed(0)}%`;
+        bar.append(fill);
+        st.append(bar);
+      } else {
+        st.textContent = c.status;
+      }
+      if (c.error) st.title = c.error;
+      tr.append(st);
+      for (const t of [fmt(m.initial_modulus_mpa, 1), fmt(m.peak_stress_mpa, 2), (m.failure_mode || '–').replace('_', ' ')]) {
+        const td = document.createElement('td');
+        td.textContent = t;
+        tr.append(td);
+      }
+      if (c.status === 'done') tr.addEventListener('click', () => selectSnapJob(c.job_id));
+      else tr.classList.add('inactive');
+      tb.append(tr);
+    }
+  }
+
+  async function cancelUnfinished() {
+    const sweep = state.sweep;
+    if (!sweep) return;
+    const open = sweep.cases.filter((c) => c.status === 'queued' || c.status === 'running');
+    for (const c of open) {
+      try {
+        await api('POST', `/api/jobs/${c.job_id}/cancel`);
+      } catch (e) {
+        if (e.status !== 409) setStatus(`cancel job ${c.job_id}: ${e.message}`, true);
+      }
+    }
+  }
+
+  // ---------- plots ----------
+
+  function comboIndex(c) {
+    const i = COMBOS.findIndex(([k, a]) => k === c.cracks && a === c.adhesion);
+    return i < 0 ? COMBOS.length : i;
+  }
+
+  function rampColour(rank, count) {
+    const t = count <= 1 ? 0 : rank / (count - 1);
+    const x = t * (RAMP.length - 1);
+    const i = Math.min(RAMP.length - 2, Math.floor(x));
+    const f = x - i;
+    const rgb = RAMP[i].map((v, j) => Math.round(v + f * (RAMP[i + 1][j] - v)));
+    return `rgb(${rgb[0]},${rgb[1]},${rgb[2]})`;
+  }
+
+  function destroyPlots() {
+    for (const p of plots.curves) p.u.destroy();
+    plots.curves = [];
+    if (plots.modulus) plots.modulus.destroy();
+    plots.modulus = null;
+    $('curve-plots').textContent = '';
+    $('modulus-plot').textContent = '';
+  }
+
+  // Strictly increasing x (uPlot needs sorted x; a run may repeat a strain at the end).
+  function monotone(xs, ys) {
+    const x = [];
+    const y = [];
+    let last = -Infinity;
+    for (let i = 0; i < xs.length; i++) {
+      if (Number.isFinite(xs[i]) && xs[i] > last) {
+        x.push(xs[i]);
+        y.push(Number.isFinite(ys[i]) ? ys[i] : null);
+        last = xs[i];
+      }
+    }
+    return [x, y];
+  }
+
+  function plotWidth(el) {
+    return Math.max(260, Math.floor(el.getBoundingClientRect().width));
+  }
+
+  async function refreshCurves(id) {
+    let data;
+    try {
+      data = await api('GET', `/api/sweeps/${id}/curves`);
+    } catch (e) {
+      setStatus(`curves: ${e.message}`, true);
+      return;
+    }
+    if (id !== state.sweepId) return;
+    renderCurves(data.curves || []);
+  }
+
+  function renderCurves(curves) {
+    for (const p of plots.curves) p.u.destroy();
+    plots.curves = [];
+    const box = $('curve-plots');
+    box.textContent = '';
+    const allN50 = [...new Set((state.sweep ? state.sweep.cases : curves).map((c) => c.n50))].sort((a, b) => a - b);
+    // One shared scale for all four plots, so they compare at a glance.
+    let xmax = 0;
+    let ymax = 0;
+    let ymin = 0;
+    for (const c of curves) {
+      for (const v of c.strain) if (Number.isFinite(v)) xmax = Math.max(xmax, v);
+      for (const v of c.stress_mpa) {
+        if (Number.isFinite(v)) {
+          ymax = Math.max(ymax, v);
+          ymin = Math.min(ymin, v);
+        }
+      }
+    }
+    if (xmax <= 0) xmax = 1;
+    if (ymax <= ymin) ymax = ymin + 1;
+    const present = COMBOS.filter(([k, a]) => (state.sweep ? state.sweep.cases : curves).some((c) => c.cracks === k && c.adhesion === a));
+    if (present.length === 0) {
+      box.innerHTML = '<p class="placeholder">No finished cases yet.</p>';
+      return;
+    }
+    for (const [k, a] of present) {
+      const cell = document.createElement('div');
+      cell.className = 'plot-cell';
+      box.append(cell);
+      const mine = curves.filter((c) => c.cracks === k && c.adhesion === a).sort((p, q) => p.n50 - q.n50);
+      const title = `${k} cracks · ${a.replace('_', ' ')}`;
+      if (mine.length === 0) {
+        const p = document.createElement('p');
+        p.className = 'placeholder plot-wait';
+        p.textContent = `${title}: waiting for results`;
+        cell.append(p);
+        continue;
+      }
+      const tables = mine.map((c) => monotone(c.strain, c.stress_mpa));
+      const data = tables.length === 1 ? tables[0] : uPlot.join(tables);
+      const series = [{ label: 'strain' }].concat(
+        mine.map((c) => ({
+          label: `N50 = ${fmt(c.n50, 0)}`,
+          stroke: rampColour(allN50.indexOf(c.n50), allN50.length),
+          width: 2,
+          spanGaps: true,
+          points: { show: false },
+        })),
+      );
+      const u = new uPlot(
+        {
+          title,
+          width: plotWidth(cell),
+          height: 260,
+          scales: { x: { time: false, range: [0, xmax] }, y: { range: [Math.min(0, ymin), ymax * 1.05] } },
+          axes: [
+            { label: 'strain [-]', size: 40 },
+            { label: 'equivalent stress [MPa]', size: 55 },
+          ],
+          series,
+          legend: { live: false },
+          cursor: { sync: { key: 'stress-strain' } },
+        },
+        data,
+        cell,
+      );
+      plots.curves.push({ key: `${k}|${a}`, u, jobs: mine.map((c) => c.job_id) });
+    }
+  }
+
+  function renderModulus(sweep) {
+    const curves = (sweep.modulus_curves || []).filter((m) => m.n50 && m.n50.length > 0);
+    const key = JSON.stringify(curves);
+    if (key === state.modulusKey && plots.modulus) return;
+    state.modulusKey = key;
+    if (plots.modulus) plots.modulus.destroy();
+    plots.modulus = null;
+    const box = $('modulus-plot');
+    box.textContent = '';
+    if (curves.length === 0) {
+      box.innerHTML = '<p class="placeholder">No finished cases yet.</p>';
+      return;
+    }
+    curves.sort((p, q) => comboIndex(p) - comboIndex(q));
+    const tables = curves.map((m) => monotone(m.n50, m.initial_modulus_mpa));
+    const data = tables.length === 1 ? tables[0] : uPlot.join(tables);
+    let xmax = 0;
+    for (const m of curves) for (const v of m.n50) xmax = Math.max(xmax, v);
+    const series = [{ label: 'N50' }].concat(
+      curves.map((m) => {
+        const st = COMBO_STYLE[`${m.cracks}|${m.adhesion}`] || { stroke: '#555', dash: null };
+        const s = {
+          label: `${m.cracks} · ${m.adhesion.replace('_', ' ')}`,
+          stroke: st.stroke,
+          width: 2,
+          spanGaps: true,
+          points: { show: true, size: 7, fill: st.dash ? '#fff' : st.stroke },
+        };
+        if (st.dash) s.dash = st.dash;
+        return s;
+      }),
+    );
+    plots.modulus = new uPlot(
+      {
+        width: plotWidth(box),
+        height: 300,
+        scales: { x: { time: false, range: [0, xmax * 1.05 || 1] }, y: { range: (u, lo, hi) => [Math.min(0, lo), hi * 1.08 || 1] } },
+        axes: [
+          { label: 'N50 [-]', size: 40 },
+          { label: 'initial modulus [MPa]', size: 60 },
+        ],
+        series,
+        legend: { live: false },
+      },
+      data,
+      box,
+    );
+  }
+
+  // ---------- snapshots (Fig. 5) ----------
+
+  function renderSnapJobs(sweep) {
+    const done = sweep.cases.filter((c) => c.status === 'done').sort((a, b) => comboIndex(a) - comboIndex(b) || a.n50 - b.n50);
+    const sel = $('snap-job');
+    const want = done.map((c) => String(c.job_id)).join(',');
+    if (sel.dataset.jobs !== want) {
+      sel.dataset.jobs = want;
+      sel.textContent = '';
+      for (const c of done) {
+        const o = document.createElement('option');
+        o.value = c.job_id;
+        o.textContent = `N50 ${fmt(c.n50, 0)} · ${c.cracks} · ${c.adhesion.replace('_', ' ')}`;
+        sel.append(o);
+      }
+    }
+    if (state.snapJobId === null && done.length > 0) selectSnapJob(done[0].job_id);
+    else if (state.snapJobId !== null) sel.value = String(state.snapJobId);
+  }
+
+  async function selectSnapJob(jobId) {
+    jobId = Number(jobId);
+    const changed = state.snapJobId !== jobId;
+    state.snapJobId = jobId;
+    if (changed) state.snapCentreMm = null;
+    $('snap-job').value = String(jobId);
+    for (const tr of document.querySelectorAll('#case-table tbody tr')) tr.classList.toggle('sel', Number(tr.dataset.job) === jobId);
+    let job = state.jobs.get(jobId);
+    if (!job) {
+      try {
+        job = await api('GET', `/api/jobs/${jobId}`);
+      } catch (e) {
+        setStatus(`job ${jobId}: ${e.message}`, true);
+        return;
+      }
+      if (!job.result) return;
+      state.jobs.set(jobId, job);
+    }
+    if (state.snapJobId !== jobId) return;
+    const snaps = job.result.snapshots || [];
+    const slider = $('snap-slider');
+    slider.max = String(Math.max(0, snaps.length - 1));
+    // Start at the most deformed state, where the damage is.
+    if (changed || state.snapIndex >= snaps.length) state.snapIndex = Math.max(0, snaps.length - 1);
+    slider.value = String(state.snapIndex);
+    drawSnapshot();
+  }
+
+  function setSnapIndex(i) {
+    const job = state.jobs.get(state.snapJobId);
+    if (!job) return;
+    const n = (job.result.snapshots || []).length;
+    state.snapIndex = Math.max(0, Math.min(n - 1, i));
+    $('snap-slider').value = String(state.snapIndex);
+    drawSnapshot();
+  }
+
+  // Bounds over all snapshots of a job, so the picture does not jump while the specimen stretches.
+  function jobBounds(job) {
+    if (job._bounds) return job._bounds;
+    let x0 = Infinity;
+    let x1 = -Infinity;
+    let y0 = Infinity;
+    let y1 = -Infinity;
+    let p0 = Infinity;
+    let p1 = -Infinity;
+    for (const s of job.result.snapshots || []) {
+      for (let i = 0; i < s.x_mm.length; i++) {
+        const r = s.r_mm[i];
+        x0 = Math.min(x0, s.x_mm[i] - r);
+        x1 = Math.max(x1, s.x_mm[i] + r);
+        y0 = Math.min(y0, s.y_mm[i] - r);
+        y1 = Math.max(y1, s.y_mm[i] + r);
+        if (s.material[i] === 1) {
+          p0 = Math.min(p0, s.y_mm[i]);
+          p1 = Math.max(p1, s.y_mm[i]);
+        }
+      }
+      for (const f of s.fragments || []) {
+        x0 = Math.min(x0, f[0]);
+        y0 = Math.min(y0, f[1]);
+        x1 = Math.max(x1, f[2]);
+        y1 = Math.max(y1, f[3]);
+      }
+    }
+    if (!Number.isFinite(x0)) [x0, x1, y0, y1] = [0, 1, 0, 1];
+    const pvbMid = Number.isFinite(p0) ? (p0 + p1) / 2 : (y0 + y1) / 2;
+    job._bounds = { x0, x1, y0, y1, pvbMid };
+    return job._bounds;
+  }
+
+  // Where to look by default: the densest cluster of broken bonds at the end of the run, else the
+  // crack (gap between neighbouring fragments of one sheet) nearest mid-length, where
+  // delamination starts. Fixed per job so the slider does not move the window.
+  function defaultCentre(snaps, b, winMm) {
+    const last = snaps[snaps.length - 1];
+    const broken = last.broken || [];
+    if (broken.length > 0) {
+      const bins = new Map();
+      for (const s of broken) {
+        const x = (s[0] + s[2]) / 2;
+        const k = Math.floor((x - b.x0) / winMm);
+        const e = bins.get(k) || { n: 0, sum: 0 };
+        e.n += 1;
+        e.sum += x;
+        bins.set(k, e);
+      }
+      let best = null;
+      for (const e of bins.values()) if (!best || e.n > best.n) best = e;
+      return best.sum / best.n;
+    }
+    const mid = (b.x0 + b.x1) / 2;
+    const frags = (snaps[0].fragments || []).slice().sort((p, q) => p[1] - q[1] || p[0] - q[0]);
+    let best = mid;
+    let bestD = Infinity;
+    for (let i = 1; i < frags.length; i++) {
+      const a = frags[i - 1];
+      const c = frags[i];
+      if (Math.abs(a[1] - c[1]) > 0.5 * (a[3] - a[1])) continue; // other sheet
+      const x = (a[2] + c[0]) / 2;
+      if (Math.abs(x - mid) < bestD) {
+        bestD = Math.abs(x - mid);
+        best = x;
+      }
+    }
+    return best;
+  }
+
+  function sizeCanvas(cv, cssH) {
+    const dpr = window.devicePixelRatio || 1;
+    const w = Math.max(200, Math.floor(cv.getBoundingClientRect().width));
+    cv.style.height = `${cssH}px`;
+    cv.width = Math.round(w * dpr);
+    cv.height = Math.round(cssH * dpr);
+    const ctx = cv.getContext('2d');
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    return { ctx, w, h: cssH };
+  }
+
+  // Draw one snapshot into ctx; view maps mm to css px with y up.
+  function drawWorld(ctx, snap, v, w, h) {
+    const X = (x) => (x - v.x0) * v.s;
+    const Y = (y) => h - (y - v.y0) * v.s;
+    ctx.fillStyle = C.bg;
+    ctx.fillRect(0, 0, w, h);
+    const inX = (x, pad) => x >= v.x0 - pad && x <= v.x0 + w / v.s + pad;
+    ctx.lineWidth = 1;
+    for (const f of snap.fragments || []) {
+      if (f[2] < v.x0 || f[0] > v.x0 + w / v.s) continue;
+      const x = X(f[0]);
+      const y = Y(f[3]);
+      const fw = (f[2] - f[0]) * v.s;
+      const fh = (f[3] - f[1]) * v.s;
+      ctx.fillStyle = C.fragFill;
+      ctx.fillRect(x, y, fw, fh);
+      ctx.strokeStyle = C.fragEdge;
+      ctx.strokeRect(x + 0.5, y + 0.5, Math.max(0, fw - 1), Math.max(0, fh - 1));
+    }
+    const n = snap.x_mm.length;
+    for (const mat of [0, 1]) {
+      ctx.fillStyle = mat === 0 ? C.glass : C.pvb;
+      ctx.beginPath();
+      for (let i = 0; i < n; i++) {
+        if (snap.material[i] !== mat) continue;
+        const r = snap.r_mm[i];
+        if (!inX(snap.x_mm[i], r)) continue;
+        const rp = r * v.s;
+        const cx = X(snap.x_mm[i]);
+        const cy = Y(snap.y_mm[i]);
+        if (rp < 1.2) {
+          ctx.rect(cx - 0.75, cy - 0.75, 1.5, 1.5);
+        } else {
+          ctx.moveTo(cx + rp, cy);
+          ctx.arc(cx, cy, rp, 0, 2 * Math.PI);
+        }
+      }
+      ctx.fill();
+      if (mat === 1 && v.s * 0.15 > 4) {
+        ctx.strokeStyle = 'rgba(120,60,0,0.35)';
+        ctx.lineWidth = 0.6;
+        ctx.stroke();
+      }
+    }
+    // Broken bonds last, on top; at least 2 px so one bond is visible in the overview.
+    const kinds = snap.broken_kind || [];
+    ctx.lineCap = 'round';
+    ctx.lineWidth = Math.max(2, Math.min(4, v.s * 0.06));
+    for (const kind of [1, 0]) {
+      ctx.strokeStyle = kind === 1 ? C.debond : C.tear;
+      ctx.beginPath();
+      (snap.broken || []).forEach((b, i) => {
+        if ((kinds[i] === 1 ? 1 : 0) !== kind) return;
+        if (!inX(b[0], 1) && !inX(b[2], 1)) return;
+        ctx.moveTo(X(b[0]), Y(b[1]));
+        ctx.lineTo(X(b[2]), Y(b[3]));
+      });
+      ctx.stroke();
+    }
+  }
+
+  function drawSnapshot() {
+    const job = state.jobs.get(state.snapJobId);
+    const ov = $('snap-overview');
+    const de = $('snap-detail');
+    if (!job || !job.result || !(job.result.snapshots || []).length) {
+      $('snap-label').textContent = job ? 'no snapshots in this result' : '';
+      return;
+    }
+    const snaps = job.result.snapshots;
+    const snap = snaps[state.snapIndex];
+    const b = jobBounds(job);
+    // Overview: whole specimen, true aspect ratio.
+    const wCss = Math.max(200, Math.floor(ov.getBoundingClientRect().width));
+    const sO = (wCss - 8) / (b.x1 - b.x0);
+    const hO = Math.max(40, Math.ceil((b.y1 - b.y0) * sO + 8));
+    const o = sizeCanvas(ov, hO);
+    const vo = { x0: b.x0 - 4 / sO, y0: b.y0 - 4 / sO, s: sO };
+    drawWorld(o.ctx, snap, vo, o.w, o.h);
+    state.overviewView = vo;
+    // Detail: a window of the chosen width around the centre, interlayer in the middle.
+    const winMm = Number($('snap-window').value) || 10;
+    if (state.snapCentreMm === null) state.snapCentreMm = defaultCentre(snaps, b, winMm);
+    const d = sizeCanvas(de, 380);
+    const sD = d.w / winMm;
+    const vd = { x0: state.snapCentreMm - winMm / 2, y0: b.pvbMid - d.h / sD / 2, s: sD };
+    drawWorld(d.ctx, snap, vd, d.w, d.h);
+    // Where the detail window is, on the overview.
+    const ctx = o.ctx;
+    ctx.strokeStyle = C.window;
+    ctx.lineWidth = 1.5;
+    ctx.setLineDash([4, 3]);
+    const rx = (vd.x0 - vo.x0) * sO;
+    const ry = o.h - (vd.y0 + d.h / sD - vo.y0) * sO;
+    ctx.strokeRect(rx, Math.max(1, ry), winMm * sO, Math.min(o.h - 2, (d.h / sD) * sO));
+    ctx.setLineDash([]);
+    let debond = 0;
+    let tear = 0;
+    for (const k of snap.broken_kind || []) k === 1 ? debond++ : tear++;
+    $('snap-label').textContent = `u = ${fmt(snap.displacement_mm, 2)} mm (${state.snapIndex + 1}/${snaps.length}) · broken: ${debond} glass–PVB, ${tear} PVB · ${(snap.fragments || []).length} fragments`;
+    de.dataset.drawn = `${state.snapJobId}:${state.snapIndex}`;
+  }
+
+  function initSnapshot() {
+    $('snap-job').addEventListener('change', (e) => selectSnapJob(e.target.value));
+    $('snap-slider').addEventListener('input', (e) => setSnapIndex(Number(e.target.value)));
+    $('snap-prev').addEventListener('click', () => setSnapIndex(state.snapIndex - 1));
+    $('snap-next').addEventListener('click', () => setSnapIndex(state.snapIndex + 1));
+    $('snap-window').addEventListener('change', drawSnapshot);
+    $('snap-overview').addEventListener('click', (e) => {
+      const v = state.overviewView;
+      if (!v) return;
+      const r = e.currentTarget.getBoundingClientRect();
+      state.snapCentreMm = v.x0 + (e.clientX - r.left) / v.s;
+      drawSnapshot();
+    });
+  }
+
+  // ---------- resize ----------
+
+  function resizeAll() {
+    for (const p of plots.curves) p.u.setSize({ width: plotWidth(p.u.root.parentElement), height: 260 });
+    if (plots.modulus) plots.modulus.setSize({ width: plotWidth($('modulus-plot')), height: 300 });
+    if (state.snapJobId !== null) drawSnapshot();
+  }
+
+  let resizeTimer = null;
+  window.addEventListener('resize', () => {
+    clearTimeout(resizeTimer);
+    resizeTimer = setTimeout(resizeAll, 150);
+  });
+
+  // ---------- start ----------
+
+  async function start() {
+    initTabs();
+    initForm();
+    initSnapshot();
+    $('sweep-cancel').addEventListener('click', cancelUnfinished);
+    await refreshList();
+    scheduleList();
+    const m = /sweep=(\d+)/.exec(location.hash);
+    if (m) selectSweep(Number(m[1]));
+  }
+
+  start();
+})();

@@ -1,0 +1,220 @@
+// Drives Debian's headless Chromium through the results page (run by tests/browser.rs).
+// Usage: node drive.js <base url> <output dir>
+// Checks: a bad N50 shows the API's error next to the form; a tiny sweep submitted through the
+// form finishes; every stress-strain plot and the modulus plot hold data and have their
+// series' colours on the canvas; the snapshot canvases show glass and PVB; no console errors.
+// Prints one JSON report line on success; exits 1 with the reason on failure.
+'use strict';
+
+const fs = require('fs');
+const os = require('os');
+const path = require('path');
+const { chromium } = require('playwright-core');
+
+const [baseUrl, outDir] = process.argv.slice(2);
+if (!baseUrl || !outDir) {
+  console.error('usage: node drive.js <base url> <output dir>');
+  process.exit(2);
+}
+const CHROMIUM = process.env.FRAGLAM_CHROMIUM || '/usr/bin/chromium';
+const SWEEP_TIMEOUT_MS = Number(process.env.FRAGLAM_SWEEP_TIMEOUT_MS || 180000);
+
+function fail(msg) {
+  throw new Error(msg);
+}
+
+// Count canvas pixels close to an rgb colour (antialiasing leaves the line centre near exact).
+async function countColour(page, selector, rgb, tol) {
+  return page.$$eval(
+    selector,
+    (cvs, [rgb, tol]) =>
+      cvs.map((cv) => {
+        const d = cv.getContext('2d').getImageData(0, 0, cv.width, cv.height).data;
+        let n = 0;
+        for (let i = 0; i < d.length; i += 4) {
+          if (Math.abs(d[i] - rgb[0]) <= tol && Math.abs(d[i + 1] - rgb[1]) <= tol && Math.abs(d[i + 2] - rgb[2]) <= tol && d[i + 3] > 200) n++;
+        }
+        return n;
+      }),
+    [rgb, tol],
+  );
+}
+
+function parseRgb(s) {
+  const m = /^rgb\((\d+),\s*(\d+),\s*(\d+)\)$/.exec(s);
+  if (m) return [Number(m[1]), Number(m[2]), Number(m[3])];
+  const h = /^#([0-9a-f]{2})([0-9a-f]{2})([0-9a-f]{2})$/i.exec(s);
+  if (h) return [parseInt(h[1], 16), parseInt(h[2], 16), parseInt(h[3], 16)];
+  return null;
+}
+
+async function main() {
+  if (!fs.existsSync(CHROMIUM)) fail(`${CHROMIUM} not found: install Debian's chromium package (apt-get install chromium)`);
+  fs.mkdirSync(outDir, { recursive: true });
+  const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'fraglam-chromium-'));
+  // A fresh profile; without the background-networking flags Chromium keeps calling home.
+  const ctx = await chromium.launchPersistentContext(profile, {
+    executablePath: CHROMIUM,
+    headless: true,
+    viewport: { width: 1400, height: 1000 },
+    args: [
+      '--headless',
+      '--no-sandbox',
+      '--disable-gpu',
+      '--disable-quic',
+      '--no-first-run',
+      '--disable-background-networking',
+      '--disable-component-update',
+      '--disable-sync',
+      '--disable-default-apps',
+      '--disable-extensions',
+    ],
+  });
+  const problems = [];
+  let expect422 = false;
+  const page = ctx.pages()[0] || (await ctx.newPage());
+  page.on('console', (m) => {
+    if (m.type() !== 'error') return;
+    // The deliberate bad request below makes Chromium log the 422 response itself.
+    if (expect422 && /status of 422/.test(m.text())) return;
+    problems.push(`console: ${m.text()}`);
+  });
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()} ${r.failure() && r.failure().errorText}`));
+  page.on('response', (r) => {
+    if (r.status() >= 400 && !(expect422 && r.status() === 422)) problems.push(`HTTP ${r.status()} for ${r.url()}`);
+  });
+
+  try {
+    await page.goto(baseUrl, { waitUntil: 'load' });
+    await page.waitForSelector('#sweep-form');
+    if (!(await page.$('#validation'))) fail('no #validation container');
+    const hasUplot = await page.evaluate(() => typeof window.uPlot === 'function');
+    if (!hasUplot) fail('vendored uPlot did not load');
+
+    // 1. Bad input: the API's error is shown next to the form, naming the field.
+    await page.fill('#f-n50', '10, -5');
+    expect422 = true;
+    await page.click('#f-submit');
+    await page.waitForSelector('#form-error:not([hidden])', { timeout: 10000 });
+    const errText = await page.textContent('#form-error');
+    expect422 = false;
+    if (!/n50/.test(errText)) fail(`error box does not name the n50 field: "${errText}"`);
+    if (!(await page.$('#f-n50.invalid'))) fail('N50 input not marked invalid');
+
+    // 2. A tiny sweep through the form: 2 N50 x 2 crack layouts x calibrated, coarse, 3 mm.
+    await page.fill('#f-name', 'browser test');
+    await page.fill('#f-n50', '10, 45');
+    await page.check('input[name=cracks][value=aligned]');
+    await page.check('input[name=cracks][value=offset]');
+    await page.check('input[name=adhesion][value=calibrated]');
+    await page.uncheck('input[name=adhesion][value=shared_nodes]');
+    await page.selectOption('#f-resolution', 'coarse');
+    await page.fill('#f-displacement', '3');
+    const count = await page.textContent('#f-count');
+    if (!/^4 cases/.test(count)) fail(`case count shows "${count}", expected 4 cases`);
+    await page.click('#f-submit');
+    await page.waitForSelector('#form-error', { state: 'hidden', timeout: 10000 });
+    const t0 = Date.now();
+    await page.waitForSelector('#sweep-view[data-state=finished]', { timeout: SWEEP_TIMEOUT_MS });
+    const sweepMs = Date.now() - t0;
+    const sweep = await page.evaluate(() => window.fraglam.state.sweep);
+    if (sweep.cases.length !== 4) fail(`sweep has ${sweep.cases.length} cases, expected 4`);
+    const notDone = sweep.cases.filter((c) => c.status !== 'done');
+    if (notDone.length) fail(`cases not done: ${JSON.stringify(notDone)}`);
+    const listed = await page.textContent('#sweep-list');
+    if (!/browser test/.test(listed)) fail('sweep list does not show the new sweep');
+
+    // 3. Stress-strain plots: one per (cracks, adhesion) with one series per N50, drawn.
+    await page.waitForFunction(() => window.fraglam.plots.curves.length === 2 && window.fraglam.plots.modulus, null, { timeout: 20000 });
+    const curveInfo = await page.evaluate(() =>
+      window.fraglam.plots.curves.map((p) => ({
+        key: p.key,
+        series: p.u.series.slice(1).map((s, i) => ({
+          label: s.label,
+          stroke: typeof s.stroke === 'function' ? s.stroke(p.u, i + 1) : s.stroke,
+          points: p.u.data[i + 1].filter((v) => v !== null && v !== undefined && Number.isFinite(v)).length,
+        })),
+        xLabel: p.u.axes[0].label,
+        yLabel: p.u.axes[1].label,
+      })),
+    );
+    const keys = curveInfo.map((c) => c.key).sort();
+    if (keys.join(' ') !== 'aligned|calibrated offset|calibrated') fail(`curve plots for ${keys}, expected aligned|calibrated and offset|calibrated`);
+    const curveCanvases = await page.$$('#curve-plots canvas');
+    if (curveCanvases.length !== 2) fail(`${curveCanvases.length} curve canvases`);
+    for (const [pi, c] of curveInfo.entries()) {
+      if (c.series.length !== 2) fail(`${c.key}: ${c.series.length} series, expected 2 (N50 10 and 45)`);
+      if (c.xLabel !== 'strain [-]' || c.yLabel !== 'equivalent stress [MPa]') fail(`${c.key}: axis labels ${c.xLabel} / ${c.yLabel}`);
+      let drawn = 0;
+      for (const s of c.series) {
+        if (s.points < 10) fail(`${c.key} ${s.label}: only ${s.points} points`);
+        const rgb = parseRgb(s.stroke);
+        if (!rgb) fail(`${c.key} ${s.label}: unparsable stroke ${s.stroke}`);
+        const n = (await countColour(page, `#curve-plots .plot-cell:nth-child(${pi + 1}) canvas`, rgb, 24))[0];
+        s.pixels = n;
+        drawn += n;
+      }
+      // Both N50 lines may overlap near the origin, but together they must cover a line's length.
+      if (drawn < 100) fail(`${c.key}: series colours cover only ${drawn} px`);
+    }
+
+    // 4. Initial modulus against N50: two lines (aligned, offset), two points each, drawn.
+    const mod = await page.evaluate(() => {
+      const u = window.fraglam.plots.modulus;
+      return {
+        series: u.series.slice(1).map((s, i) => ({ label: s.label, stroke: typeof s.stroke === 'function' ? s.stroke(u, i + 1) : s.stroke, points: u.data[i + 1].filter((v) => Number.isFinite(v)).length })),
+        xLabel: u.axes[0].label,
+        yLabel: u.axes[1].label,
+      };
+    });
+    if (mod.xLabel !== 'N50 [-]' || mod.yLabel !== 'initial modulus [MPa]') fail(`modulus axis labels ${mod.xLabel} / ${mod.yLabel}`);
+    if (mod.series.length !== 2) fail(`modulus plot has ${mod.series.length} series, expected 2`);
+    for (const s of mod.series) {
+      if (s.points !== 2) fail(`modulus ${s.label}: ${s.points} points, expected 2`);
+      const rgb = parseRgb(s.stroke);
+      if (!rgb) fail(`modulus ${s.label}: unparsable stroke ${s.stroke}`);
+      s.pixels = (await countColour(page, '#modulus-plot canvas', rgb, 24))[0];
+      if (s.pixels < 30) fail(`modulus ${s.label}: colour covers only ${s.pixels} px`);
+    }
+
+    // 5. Specimen snapshot: glass, fragments and PVB on both canvases.
+    await page.waitForSelector('#snap-detail[data-drawn]', { timeout: 20000 });
+    const snapColours = await page.evaluate(() => ({ pvb: '#f28e2b', glass: '#8fa6bf', frag: '#d5dfea' }));
+    const snap = {};
+    for (const [name, hex] of Object.entries(snapColours)) {
+      const [ov, de] = await countColour(page, '#snap-overview, #snap-detail', parseRgb(hex), 6);
+      snap[name] = { overview: ov, detail: de };
+    }
+    for (const name of ['pvb', 'glass', 'frag']) {
+      if (snap[name].detail < 200) fail(`snapshot detail: only ${snap[name].detail} px of ${name}`);
+      if (snap[name].overview < 50) fail(`snapshot overview: only ${snap[name].overview} px of ${name}`);
+    }
+    // The slider steps through the job's snapshots.
+    const nSnaps = await page.evaluate(() => Number(document.getElementById('snap-slider').max) + 1);
+    if (nSnaps < 2) fail(`only ${nSnaps} snapshot(s) to step through`);
+    await page.fill('#snap-slider', '0');
+    await page.waitForFunction(() => /:0$/.test(document.getElementById('snap-detail').dataset.drawn));
+    const label0 = await page.textContent('#snap-label');
+    if (!/u = 0\.00 mm/.test(label0)) fail(`first snapshot label "${label0}"`);
+    await page.fill('#snap-slider', String(nSnaps - 1));
+    await page.waitForFunction((n) => document.getElementById('snap-detail').dataset.drawn.endsWith(`:${n - 1}`), nSnaps);
+    const label = await page.textContent('#snap-label');
+
+    const shot = path.join(outDir, 'page.png');
+    await page.screenshot({ path: shot, fullPage: true });
+    await page.locator('#snap-detail').screenshot({ path: path.join(outDir, 'snapshot.png') });
+
+    if (problems.length) fail(`browser reported:\n  ${problems.join('\n  ')}`);
+    console.log(JSON.stringify({ ok: true, sweep_ms: sweepMs, error_shown: errText, curves: curveInfo, modulus: mod, snapshot: snap, snapshots: nSnaps, snap_label: label, screenshot: shot }));
+  } finally {
+    await page.screenshot({ path: path.join(outDir, 'last.png'), fullPage: true }).catch(() => {});
+    await ctx.close();
+    fs.rmSync(profile, { recursive: true, force: true });
+  }
+}
+
+main().catch((e) => {
+  console.error(`browser test failed: ${e.message}`);
+  process.exit(1);
+});
