@@ -39,13 +39,15 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
     };
     w.prepare(dt);
     let run_steps = (plan.displacement_mm / plan.speed_mm_s / dt).ceil() as u64;
-    let ramp = (run_steps / 500).max(100);
-    let est = run_steps + ramp / 2;
+    // start in steady (affine) motion: no ramp, no start-up shock
+    let ramp = 0;
+    let est = run_steps;
     if est > MAX_STEPS {
         return Err(EngineError::TooManySteps { steps: est, limit: MAX_STEPS });
     }
     w.grips.speed = plan.speed_mm_s;
     w.grips.ramp_steps = ramp;
+    w.affine_start(plan.speed_mm_s);
     let glass_with_adhesion = adhesion_particles(&w);
     let initial = initial_counts(&w);
     let setup_time_s = t_setup.elapsed().as_secs_f64();

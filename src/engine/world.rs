@@ -249,6 +249,9 @@ pub struct World {
     adj_start: Vec<u32>,
     adj: Vec<(u32, u32)>,
     old_contacts: Vec<Contact>,
+    /// Pairs whose bond broke this step: they join the contact list at the end of the step
+    /// (where a rebuild would have put them) instead of forcing a full rebuild.
+    freed: Vec<(u32, u32)>,
 }
 
 /// Kinematics of a pair for the bond and contact kernels.
@@ -342,7 +345,7 @@ impl World {
         self.adj_start = deg;
         let rmin = self.p.r.iter().cloned().fold(f64::MAX, f64::min);
         if rmin.is_finite() {
-            self.skin = 0.3 * rmin;
+            self.skin = 0.5 * rmin;
         }
         self.rebuild_neighbours();
     }
@@ -500,6 +503,43 @@ impl World {
         }
     }
 
+    /// Start the loading in steady motion instead of from rest (as the strip benchmark and usual
+    /// quasi-static DEM practice): free rigid fragments move at the affine velocity
+    /// `speed * x_centre / length`, free particles at the mean velocity of the fragments that
+    /// cover their abscissa (one per sheet), or `speed * x / length` where no fragment does.
+    /// Pulled grips move at `speed`, fixed grips stay. This removes the start-up stress wave
+    /// whose amplitude grows with speed and mass scaling.
+    pub fn affine_start(&mut self, speed: f64) {
+        let len = self.length.max(1e-12);
+        for b in self.bodies.iter_mut() {
+            b.vx = match b.kin {
+                DYNAMIC => speed * b.x / len,
+                PULLED => speed,
+                _ => 0.0,
+            };
+        }
+        for k in 0..self.p.len() {
+            if self.p.kin[k] != DYNAMIC {
+                continue;
+            }
+            let x = self.p.x[k];
+            let (mut sum, mut n) = (0.0, 0);
+            for b in &self.bodies {
+                if (x - b.x).abs() <= b.half[0] {
+                    sum += b.vx;
+                    n += 1;
+                }
+            }
+            self.p.vx[k] = if n > 0 { sum / n as f64 } else { speed * x / len };
+        }
+        // members follow their bodies
+        for b in &self.bodies {
+            for &m in &b.members {
+                self.p.vx[m as usize] = b.vx;
+            }
+        }
+    }
+
     /// Current grip speed, mm/s (linear ramp over `ramp_steps`).
     #[inline]
     pub fn grip_speed(&self) -> f64 {
@@ -526,14 +566,45 @@ impl World {
         self.steps += 1;
         self.time += self.dt;
         if self.rebuild {
+            self.freed.clear();
             self.rebuild_neighbours();
+        } else if !self.freed.is_empty() {
+            self.add_freed_pairs();
         }
+    }
+
+    /// Insert the pairs freed by broken bonds into the (sorted) contact list, with the filters of
+    /// `rebuild_neighbours` except the distance one: a listed pair that is apart contributes
+    /// nothing, so forces are exactly those a full rebuild would give (same pairs in contact,
+    /// same order), and the Verlet list stays valid because its reference positions are kept.
+    fn add_freed_pairs(&mut self) {
+        let mut freed = std::mem::take(&mut self.freed);
+        for &(a, b) in &freed {
+            let (i, j) = (a.min(b) as usize, a.max(b) as usize);
+            if !self.mobile(i) && !self.mobile(j) {
+                continue;
+            }
+            if self.p.body[i] != NO_BODY && self.p.body[i] == self.p.body[j] {
+                continue;
+            }
+            if self.intact_bond_between(i, j) {
+                continue;
+            }
+            let Some((kn, ks, mu)) = self.contact_params(i, j) else { continue };
+            let key = (i as u32, j as u32);
+            if let Err(at) = self.contacts.binary_search_by_key(&key, |c| (c.i, c.j)) {
+                self.contacts.insert(at, Contact { i: key.0, j: key.1, kn, ks, mu, fs: 0.0 });
+            }
+        }
+        freed.clear();
+        self.freed = freed;
     }
 
     fn bond_forces(&mut self) {
         let dt = self.dt;
         let mut broke = 0u64;
         let Bonds { core, ext, state, soft, parallel, spring, .. } = &mut self.bonds;
+        let freed = &mut self.freed;
         let p = &mut self.p;
         if let Some(law) = self.soft_law {
             for b in soft.clone() {
@@ -550,6 +621,7 @@ impl World {
                     apply(p, i, j, &k, o.t, o.fs, o.m);
                 } else {
                     broke += 1;
+                    freed.push((c.i, c.j));
                 }
             }
         }
@@ -567,6 +639,7 @@ impl World {
                 apply(p, i, j, &k, o.t, o.fs, o.m);
             } else {
                 broke += 1;
+                freed.push((c.i, c.j));
             }
         }
         // central springs: no shear, no moment, no lever arms -> the lean kernel of the benchmark
@@ -591,14 +664,12 @@ impl World {
                 None => {
                     state[b] = bond::BROKEN_TENSION;
                     broke += 1;
+                    freed.push((c.i, c.j));
                 }
             }
         }
-        if broke > 0 {
-            self.broken_count += broke;
-            // the freed pairs must enter the contact list
-            self.rebuild = true;
-        }
+        // the freed pairs enter the contact list at the end of the step (`add_freed_pairs`)
+        self.broken_count += broke;
     }
 
     fn contact_forces(&mut self) {

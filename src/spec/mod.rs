@@ -265,7 +265,8 @@ pub struct JobSpec {
     /// Local (non-viscous) damping coefficient alpha, 0..1. Default 0.7.
     #[serde(default)]
     pub damping: Option<f64>,
-    /// Time-step safety factor on the stiffness-based critical step, 0..1. Default 0.5.
+    /// Time-step safety factor on the stiffness-based step sqrt(m / sum k), 0..1. Default 0.8
+    /// (sqrt(m / sum k) is itself sqrt(2) below the Gershgorin bound of the leapfrog limit).
     #[serde(default)]
     pub dt_safety: Option<f64>,
     /// Fixed time step, s (overrides the safety factor; rejected if above the stable step).
@@ -489,7 +490,7 @@ pub fn validate(spec: &JobSpec) -> Result<Plan, SpecError> {
     let displacement_mm = check_pos("displacement_mm", spec.displacement_mm.unwrap_or(disp_d), 10.0 * length_mm, "grip displacement (mm)")?;
     let mass_scale = check("mass_scale", spec.mass_scale.unwrap_or(100.0), 1.0, 1.0e8, "mass scaling factor")?;
     let damping = check("damping", spec.damping.unwrap_or(0.7), 0.0, 0.99, "local damping")?;
-    let dt_safety = check("dt_safety", spec.dt_safety.unwrap_or(0.5), 1e-4, 1.0, "time-step safety factor")?;
+    let dt_safety = check("dt_safety", spec.dt_safety.unwrap_or(0.8), 1e-4, 1.0, "time-step safety factor")?;
     let dt_s = match spec.dt_s {
         Some(v) => Some(check_pos("dt_s", v, 1.0, "time step (s)")?),
         None => None,

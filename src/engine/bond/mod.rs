@@ -48,6 +48,8 @@ pub struct BondExt {
     pub kn_i: f64,
     /// Bond cross-section A = 2 R t, mm^2.
     pub area: f64,
+    /// 1 / A, 1/mm^2 (the laws multiply; divisions are slow in the hot loop).
+    pub inv_area: f64,
     /// R / I for the peripheral bending stress, 1/mm^3.
     pub rbar_over_i: f64,
     /// R (bond radius), mm.
@@ -83,6 +85,12 @@ impl LawOut {
 }
 
 /// 2D bond geometry (physics-spec 2.1): R = lambda min(R1, R2), A = 2 R t, I = (2/3) R^3 t.
+/// Fill the derived field `inv_area` (call after setting `area`).
+pub fn with_inverse(mut e: BondExt) -> BondExt {
+    e.inv_area = if e.area > 0.0 { 1.0 / e.area } else { 0.0 };
+    e
+}
+
 pub fn bond_section(r1: f64, r2: f64, rmul: f64, thickness: f64) -> (f64, f64, f64) {
     let rbar = rmul * r1.min(r2);
     let area = 2.0 * rbar * thickness;

@@ -15,12 +15,12 @@ pub fn update(core: &BondCore, ext: &mut BondExt, un: f64, dus: f64, theta: f64,
     let t = core.kn_a * un;
     ext.fs -= ext.ks_a * dus;
     let m = ext.kn_i * theta;
-    let sigma_avg = t / ext.area;
+    let sigma_avg = t * ext.inv_area;
     let sigma = sigma_avg + mcf * m.abs() * ext.rbar_over_i;
     if sigma >= ext.ten {
         return LawOut::BROKEN_T;
     }
-    let tau = ext.fs.abs() / ext.area;
+    let tau = ext.fs.abs() * ext.inv_area;
     let tau_c = ext.coh - sigma_avg.min(ext.ten) * ext.tan_phi;
     if tau >= tau_c {
         return LawOut::BROKEN_S;
@@ -37,7 +37,7 @@ mod tests {
     fn table2() -> (BondCore, BondExt) {
         let (rbar, area, inertia) = bond_section(0.25, 0.115, 1.0, 40.0);
         let core = BondCore { i: 0, j: 1, d0: 0.365, kn_a: 53.0 * area, brk: 0.0 };
-        let ext = BondExt {
+        let ext = crate::engine::bond::with_inverse(BondExt {
             ks_a: 30.0 * area,
             kn_i: 53.0 * inertia,
             area,
@@ -47,7 +47,7 @@ mod tests {
             coh: 6.0,
             tan_phi: 25f64.to_radians().tan(),
             ..Default::default()
-        };
+        });
         (core, ext)
     }
 

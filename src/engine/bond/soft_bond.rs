@@ -46,14 +46,16 @@ impl SoftLaw {
 /// Advance one soft bond by one step.
 #[inline(always)]
 pub fn update(core: &BondCore, ext: &mut BondExt, state: u8, un: f64, dus: f64, theta: f64, law: &SoftLaw) -> LawOut {
-    let kn = core.kn_a / ext.area;
+    let kn = core.kn_a * ext.inv_area;
     let mut t_el = core.kn_a * un;
+    let mut u = un;
     if let Some((decay, gain)) = law.maxwell {
         ext.h = decay * ext.h + gain * core.kn_a * (un - ext.un_prev);
         ext.un_prev = un;
         t_el += ext.h;
+        u += ext.h / core.kn_a;
     }
-    let u = t_el / core.kn_a + law.mcf * ext.rbar * theta.abs();
+    u += law.mcf * ext.rbar * theta.abs();
     let mut state = state;
     let mut d = 1.0;
     let mut coh = ext.coh;
@@ -79,8 +81,8 @@ pub fn update(core: &BondCore, ext: &mut BondExt, state: u8, un: f64, dus: f64, 
     let t = if t_el > 0.0 { d * t_el } else { t_el };
     let m = d * ext.kn_i * theta;
     ext.fs -= d * ext.ks_a * dus;
-    let tau = ext.fs.abs() / ext.area;
-    if tau >= coh - (t / ext.area).min(ext.ten) * ext.tan_phi {
+    let tau = ext.fs.abs() * ext.inv_area;
+    if tau >= coh - (t * ext.inv_area).min(ext.ten) * ext.tan_phi {
         return LawOut::BROKEN_S;
     }
     LawOut { t, fs: ext.fs, m, state }
@@ -96,7 +98,7 @@ mod tests {
         let (rbar, area, inertia) = bond_section(0.115, 0.115, 1.0, 1.0);
         let kn = 8.0 / 0.23;
         let core = BondCore { i: 0, j: 1, d0: 0.23, kn_a: kn * area, brk: 0.0 };
-        let ext = BondExt {
+        let ext = crate::engine::bond::with_inverse(BondExt {
             ks_a: kn * area / 14.0,
             kn_i: kn * inertia,
             area,
@@ -106,7 +108,7 @@ mod tests {
             coh: 84.0,
             tan_phi: 0.0,
             ..Default::default()
-        };
+        });
         (core, ext, kn)
     }
 

@@ -6,7 +6,7 @@
 //! - glass-PVB parallel bond: Table 2 stiffness per area and strengths;
 //! - glass-glass parallel bond: hexagonal-lattice stiffness (physics-spec 3) spread over A.
 
-use crate::engine::bond::{bond_section, soft_bond::SoftLaw, BondCore, BondExt};
+use crate::engine::bond::{bond_section, soft_bond::SoftLaw, with_inverse, BondCore, BondExt};
 use crate::engine::packing::hex::lattice_stiffness;
 use crate::engine::world::ContactModel;
 use crate::spec::{Plan, SoftMode};
@@ -30,7 +30,7 @@ pub fn soft_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64) 
     let (rbar, area, inertia) = section(r1, r2, t);
     let kn = p.emod_mpa / (r1 + r2);
     let core = BondCore { i, j, d0: d, kn_a: kn * area, brk: 0.0 };
-    let ext = BondExt {
+    let ext = with_inverse(BondExt {
         ks_a: kn * area / p.kratio,
         kn_i: kn * inertia,
         area,
@@ -40,7 +40,7 @@ pub fn soft_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64) 
         coh: p.cohesion_mpa,
         tan_phi: p.friction_angle_deg.to_radians().tan(),
         ..Default::default()
-    };
+    });
     (core, ext)
 }
 
@@ -49,7 +49,7 @@ pub fn adhesion_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f
     let s = &plan.interface;
     let (rbar, area, inertia) = section(r1, r2, t);
     let core = BondCore { i, j, d0: d, kn_a: s.kn_n_mm3 * area, brk: 0.0 };
-    let ext = BondExt {
+    let ext = with_inverse(BondExt {
         ks_a: s.ks_n_mm3 * area,
         kn_i: s.kn_n_mm3 * inertia,
         area,
@@ -59,7 +59,7 @@ pub fn adhesion_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f
         coh: s.cohesion_mpa,
         tan_phi: s.friction_angle_deg.to_radians().tan(),
         ..Default::default()
-    };
+    });
     (core, ext)
 }
 
@@ -70,7 +70,7 @@ pub fn glass_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64,
     let (rbar, area, inertia) = section(r1, r2, t);
     let strength = if unbreakable { f64::INFINITY } else { g.tensile_strength_mpa };
     let core = BondCore { i, j, d0: d, kn_a, brk: 0.0 };
-    let ext = BondExt {
+    let ext = with_inverse(BondExt {
         ks_a,
         kn_i: kn_a / area * inertia,
         area,
@@ -81,7 +81,7 @@ pub fn glass_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64,
         coh: strength,
         tan_phi: 0.0,
         ..Default::default()
-    };
+    });
     (core, ext)
 }
 

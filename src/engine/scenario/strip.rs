@@ -81,7 +81,7 @@ pub fn build(n_target: usize, steps: u64, variant: StripVariant) -> (World, Stri
             StripVariant::Spring => w.bonds.push(Law::Spring, world::STRIP, core, BondExt::default()),
             StripVariant::Rotational => {
                 let ks = KS_RATIO * KN_N_MM;
-                let ext = BondExt {
+                let ext = crate::engine::bond::with_inverse(BondExt {
                     ks_a: ks,
                     kn_i: ks * r * r,
                     area: 1.0,
@@ -92,7 +92,7 @@ pub fn build(n_target: usize, steps: u64, variant: StripVariant) -> (World, Stri
                     coh: f64::INFINITY,
                     tan_phi: 0.0,
                     ..Default::default()
-                };
+                });
                 w.bonds.push(Law::Parallel, world::STRIP, core, ext)
             }
         }
