@@ -5,8 +5,12 @@
 //! - [`spec`]: the job payload (JSON DTO) and its validation into a typed [`spec::Plan`].
 //! - [`engine`]: the pure DEM - world, bond and contact laws, packing, scenarios, effects, run.
 //! - [`analysis`]: pure curve metrics, comparison with measurements, diagnosis.
-//! - `service` (binary side): axum routes, SQLite store, worker pool.
+//! - [`service`]: `fraglam serve` - axum routes, SQLite store (queue, result cache), worker threads.
+// the OpenAPI document is one large json! literal
+#![recursion_limit = "512"]
+
 
 pub mod analysis;
 pub mod engine;
+pub mod service;
 pub mod spec;

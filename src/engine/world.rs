@@ -551,14 +551,20 @@ impl World {
         }
     }
 
-    /// Advance one time step.
-    pub fn step(&mut self, effects: &[Box<dyn Effect>]) {
+    /// Zero and recompute all bond and contact forces at the current positions and half-step
+    /// velocities (phase 1 of `step`; public so tests can check the laws through the geometry).
+    pub fn compute_forces(&mut self) {
         let n = self.p.len();
         self.p.fx[..n].fill(0.0);
         self.p.fy[..n].fill(0.0);
         self.p.tq[..n].fill(0.0);
         self.bond_forces();
         self.contact_forces();
+    }
+
+    /// Advance one time step.
+    pub fn step(&mut self, effects: &[Box<dyn Effect>]) {
+        self.compute_forces();
         for e in effects {
             e.step(self);
         }
@@ -642,22 +648,34 @@ impl World {
                 freed.push((c.i, c.j));
             }
         }
-        // central springs: no shear, no moment, no lever arms -> the lean kernel of the benchmark
-        let (px, py, fx, fy) = (&p.x, &p.y, &mut p.fx, &mut p.fy);
-        for b in spring.clone() {
+        // central springs: no shear, no moment, no lever arms -> the lean kernel of the benchmark.
+        // Bonds are sorted by i, so the force on i is accumulated in registers over its run of
+        // bonds and stored once (same additions in the same order: bit-identical to `fx[i] +=`;
+        // no bond of the run writes fx[i] through j, since j != i).
+        let n = p.len();
+        let (px, py, fx, fy) = (&p.x[..n], &p.y[..n], &mut p.fx[..n], &mut p.fy[..n]);
+        let (mut cur, mut fxi, mut fyi) = (usize::MAX, 0.0, 0.0);
+        for (b, c) in core[spring.clone()].iter().enumerate() {
+            let b = spring.start + b;
             if state[b] != bond::INTACT {
                 continue;
             }
-            let c = &core[b];
             let (i, j) = (c.i as usize, c.j as usize);
+            if i != cur {
+                if cur != usize::MAX {
+                    fx[cur] = fxi;
+                    fy[cur] = fyi;
+                }
+                (cur, fxi, fyi) = (i, fx[i], fy[i]);
+            }
             let dx = px[j] - px[i];
             let dy = py[j] - py[i];
             let d = (dx * dx + dy * dy).sqrt();
             match spring::tension(c, d - c.d0) {
                 Some(t) => {
                     let f = t / d;
-                    fx[i] += f * dx;
-                    fy[i] += f * dy;
+                    fxi += f * dx;
+                    fyi += f * dy;
                     fx[j] -= f * dx;
                     fy[j] -= f * dy;
                 }
@@ -667,6 +685,10 @@ impl World {
                     freed.push((c.i, c.j));
                 }
             }
+        }
+        if cur != usize::MAX {
+            fx[cur] = fxi;
+            fy[cur] = fyi;
         }
         // the freed pairs enter the contact list at the end of the step (`add_freed_pairs`)
         self.broken_count += broke;
@@ -807,8 +829,16 @@ impl World {
 
     /// Elastic energy stored in intact bonds and contacts, N mm.
     pub fn strain_energy(&self) -> f64 {
+        let (a, b) = self.strain_energy_split();
+        a + b
+    }
+
+    /// Strain energy split into (normal + bending, shear) parts, N mm. The shear forces are
+    /// incremental and are brought to the current positions only by the next force computation,
+    /// so an exact energy balance pairs the first part now with the second after the next step.
+    pub fn strain_energy_split(&self) -> (f64, f64) {
         let p = &self.p;
-        let mut e = 0.0;
+        let (mut e, mut es) = (0.0, 0.0);
         for b in 0..self.bonds.len() {
             if !bond::carries_load(self.bonds.state[b]) {
                 continue;
@@ -823,7 +853,7 @@ impl World {
                 let th = p.th[j] - p.th[i];
                 e += 0.5 * x.kn_i * th * th;
                 if x.ks_a > 0.0 {
-                    e += 0.5 * x.fs * x.fs / x.ks_a;
+                    es += 0.5 * x.fs * x.fs / x.ks_a;
                 }
             }
         }
@@ -834,11 +864,11 @@ impl World {
             if g > 0.0 {
                 e += 0.5 * c.kn * g * g;
                 if c.ks > 0.0 {
-                    e += 0.5 * c.fs * c.fs / c.ks;
+                    es += 0.5 * c.fs * c.fs / c.ks;
                 }
             }
         }
-        e
+        (e, es)
     }
 
     // ----- effect API (set-up time only) ---------------------------------------------------

@@ -1,0 +1,262 @@
+//! Closed-form checks of the engine through its geometry and integrator (the laws alone are unit-
+//! tested next to their code): a single parallel bond's force, moment and shear response and its
+//! failure, frictional sliding at mu Fn, a hexagonal glass block in uniaxial tension recovering
+//! E and nu, and energy conservation without damping.
+
+use fraglam::engine::bond::{bond_section, with_inverse, BondCore, BondExt, BROKEN_TENSION, INTACT};
+use fraglam::engine::effects::{Effect, EffectContext};
+use fraglam::engine::packing::hex;
+use fraglam::engine::rng::Rng;
+use fraglam::engine::scenario::materials::disk_mass;
+use fraglam::engine::world::{self, Law, World, DYNAMIC, GLASS, NO_SHEET, PVB};
+
+const T: f64 = 40.0;
+
+/// Two PVB-sized disks joined by a Table 2 parallel bond (kn 53, ks 30 N/mm^3, 8 / 6 MPa, 25 deg).
+fn bonded_pair() -> World {
+    let mut w = World::new(T);
+    let r = 0.115;
+    let (m, i) = disk_mass(r, 1070.0, 1.0, T);
+    w.p.push(0.0, 0.0, r, m, i, PVB, DYNAMIC, NO_SHEET);
+    w.p.push(2.0 * r, 0.0, r, m, i, PVB, DYNAMIC, NO_SHEET);
+    let (rbar, area, inertia) = bond_section(r, r, 1.0, T);
+    let core = BondCore { i: 0, j: 1, d0: 2.0 * r, kn_a: 53.0 * area, brk: 0.0 };
+    let ext = with_inverse(BondExt {
+        ks_a: 30.0 * area,
+        kn_i: 53.0 * inertia,
+        area,
+        rbar_over_i: rbar / inertia,
+        rbar,
+        ten: 8.0,
+        coh: 6.0,
+        tan_phi: 25f64.to_radians().tan(),
+        ..Default::default()
+    });
+    w.bonds.push(Law::Parallel, world::GLASS_PVB, core, ext);
+    w.cm.int_kn = 53.0;
+    w.cm.int_ks = 30.0;
+    w.cm.int_mu = 0.5;
+    w.cm.pvb_emod = 8.0;
+    w.cm.pvb_kratio = 14.0;
+    w.cm.pvb_mu = 0.5;
+    w.finalize();
+    w.prepare(1e-7);
+    w
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1e-30)
+}
+
+#[test]
+fn parallel_bond_force_moment_and_shear_through_the_geometry() {
+    let (kn_a, ks_a, kn_i) = {
+        let w = bonded_pair();
+        (w.bonds.core[0].kn_a, w.bonds.ext[0].ks_a, w.bonds.ext[0].kn_i)
+    };
+    // stretch: F_j = -kn A du (pulls j back), F_i opposite, no torque
+    let mut w = bonded_pair();
+    w.p.x[1] += 0.01;
+    w.compute_forces();
+    assert!(close(w.p.fx[1], -kn_a * 0.01, 1e-12), "{} vs {}", w.p.fx[1], -kn_a * 0.01);
+    assert!(close(w.p.fx[0], kn_a * 0.01, 1e-12));
+    assert!(w.p.tq[0].abs() < 1e-12 && w.p.tq[1].abs() < 1e-12);
+    // bending: rotate j by theta -> M = kn I theta resists (torque -M on j, +M on i)
+    let mut w = bonded_pair();
+    w.p.th[1] = 0.01;
+    w.compute_forces();
+    assert!(close(w.p.tq[1], -kn_i * 0.01, 1e-12));
+    assert!(close(w.p.tq[0], kn_i * 0.01, 1e-12));
+    // shear: j moves up by v dt -> fs = -ks A v dt on j along +y; lever arms R give torques -R fs
+    let mut w = bonded_pair();
+    let (v, dt) = (1.0, 1e-7);
+    w.p.vy[1] = v;
+    w.compute_forces();
+    let fs = -ks_a * v * dt;
+    assert!(close(w.p.fy[1], fs, 1e-12));
+    assert!(close(w.p.fy[0], -fs, 1e-12));
+    assert!(close(w.p.tq[1], -0.115 * fs, 1e-12));
+    assert!(close(w.p.tq[0], -0.115 * fs, 1e-12));
+}
+
+#[test]
+fn parallel_bond_breaks_in_tension_then_acts_as_a_contact() {
+    let mut w = bonded_pair();
+    // sigma = kn du reaches 8 MPa at du = 8/53 mm
+    w.p.x[1] += 0.99 * 8.0 / 53.0;
+    w.compute_forces();
+    assert_eq!(w.bonds.state[0], INTACT);
+    w.p.x[1] += 0.02 * 8.0 / 53.0;
+    w.compute_forces();
+    assert_eq!(w.bonds.state[0], BROKEN_TENSION);
+    assert_eq!(w.p.fx[1], 0.0, "a broken bond carries nothing");
+    // pushed together again, the pair now repels through the linear contact (no tension)
+    w.p.x[1] = 2.0 * 0.115 - 0.001;
+    w.rebuild_neighbours();
+    w.compute_forces();
+    // both disks are PVB: PVB-PVB contact stiffness E*/(R1+R2) * 2 R t
+    let kn_c = 8.0 / (2.0 * 0.115) * 2.0 * 0.115 * T;
+    assert!(close(w.p.fx[1], kn_c * 0.001, 1e-9), "contact force {}", w.p.fx[1]);
+}
+
+#[test]
+fn frictional_sliding_is_capped_at_mu_fn() {
+    // two PVB disks overlapping by g, no bond: Fn = kn g, shear grows by ks v dt until mu Fn
+    let mut w = World::new(T);
+    let r = 0.115;
+    let (m, i) = disk_mass(r, 1070.0, 1.0, T);
+    w.p.push(0.0, 0.0, r, m, i, PVB, DYNAMIC, NO_SHEET);
+    w.p.push(2.0 * r - 0.002, 0.0, r, m, i, PVB, DYNAMIC, NO_SHEET);
+    w.cm.pvb_emod = 8.0;
+    w.cm.pvb_kratio = 14.0;
+    w.cm.pvb_mu = 0.3;
+    w.finalize();
+    let dt = 1e-6;
+    w.prepare(dt);
+    let kn = 8.0 / (2.0 * r) * 2.0 * r * T;
+    let fn_ = kn * 0.002;
+    w.p.vy[1] = 10.0; // slides upwards
+    let mut last = 0.0;
+    for _ in 0..2000 {
+        w.compute_forces();
+        last = w.p.fy[1];
+    }
+    assert!(close(w.p.fx[1], fn_, 1e-9), "normal force {}", w.p.fx[1]);
+    assert!(close(last, -0.3 * fn_, 1e-9), "sliding force {last} vs {}", -0.3 * fn_);
+}
+
+/// Adds fixed external forces every step (an `Effect` may only add forces).
+struct Pull {
+    left: Vec<usize>,
+    right: Vec<usize>,
+    f: f64,
+}
+
+impl Effect for Pull {
+    fn setup(&self, _w: &mut World, _c: &EffectContext) {}
+    fn step(&self, w: &mut World) {
+        for &k in &self.left {
+            w.p.fx[k] -= self.f;
+        }
+        for &k in &self.right {
+            w.p.fx[k] += self.f;
+        }
+    }
+}
+
+/// A hexagonal glass block of `cols` x `rows` disks of radius r with lattice bonds.
+fn hex_block(cols: usize, rows: usize, r: f64, t: f64) -> (World, Vec<hex::Site>) {
+    let (e, nu) = (70_000.0, 0.22);
+    let (sites, r) = hex::block(0.0, 2.0 * r * cols as f64, r, 1.0, rows, r);
+    let mut w = World::new(t);
+    let (m, i) = disk_mass(r, 2500.0, 1.0, t);
+    for s in &sites {
+        w.p.push(s.x, s.y, r, m, i, GLASS, DYNAMIC, NO_SHEET);
+    }
+    let (kn_a, ks_a) = hex::lattice_stiffness(e, nu, t);
+    let (rbar, area, inertia) = bond_section(r, r, 1.0, t);
+    for (a, b) in hex::neighbour_pairs(&sites, r) {
+        let core = BondCore { i: a as u32, j: b as u32, d0: 2.0 * r, kn_a, brk: 0.0 };
+        let ext = with_inverse(BondExt {
+            ks_a,
+            kn_i: kn_a / area * inertia,
+            area,
+            rbar_over_i: rbar / inertia,
+            rbar,
+            ten: f64::INFINITY,
+            coh: f64::INFINITY,
+            ..Default::default()
+        });
+        w.bonds.push(Law::Parallel, world::GLASS_GLASS, core, ext);
+    }
+    w.finalize();
+    (w, sites)
+}
+
+/// Least-squares fit u = a x + b y + c; returns (a, b).
+fn gradient(x: &[f64], y: &[f64], u: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let (mx, my, mu) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n, u.iter().sum::<f64>() / n);
+    let (mut sxx, mut syy, mut sxy, mut sxu, mut syu) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for k in 0..x.len() {
+        let (dx, dy, du) = (x[k] - mx, y[k] - my, u[k] - mu);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+        sxu += dx * du;
+        syu += dy * du;
+    }
+    let det = sxx * syy - sxy * sxy;
+    ((sxu * syy - syu * sxy) / det, (syu * sxx - sxu * sxy) / det)
+}
+
+#[test]
+fn hexagonal_glass_block_recovers_e_and_nu() {
+    let (r, t) = (0.5, 1.0);
+    let (cols, rows) = (30, 20);
+    let (mut w, sites) = hex_block(cols, rows, r, t);
+    let sigma = 10.0; // MPa
+    let pitch = 3f64.sqrt() * r;
+    let f_row = sigma * pitch * t;
+    // first and last disk of every row carry the row's share of the end load
+    let mut left = Vec::new();
+    let mut right = Vec::new();
+    for row in 0..rows {
+        let idx: Vec<usize> = (0..sites.len()).filter(|&k| sites[k].row == row).collect();
+        left.push(*idx.first().unwrap());
+        right.push(*idx.last().unwrap());
+    }
+    let pull: Vec<Box<dyn Effect>> = vec![Box::new(Pull { left, right, f: f_row })];
+    w.damping = 0.7;
+    let dt = 0.8 * w.critical_dt();
+    w.prepare(dt);
+    let (x0, y0) = (w.p.x.clone(), w.p.y.clone());
+    for _ in 0..12_000 {
+        w.step(&pull);
+    }
+    let interior: Vec<usize> = (0..sites.len()).filter(|&k| x0[k] > 8.0 * r && x0[k] < 2.0 * r * cols as f64 - 8.0 * r).collect();
+    let xs: Vec<f64> = interior.iter().map(|&k| x0[k]).collect();
+    let ys: Vec<f64> = interior.iter().map(|&k| y0[k]).collect();
+    let ux: Vec<f64> = interior.iter().map(|&k| w.p.x[k] - x0[k]).collect();
+    let uy: Vec<f64> = interior.iter().map(|&k| w.p.y[k] - y0[k]).collect();
+    let (exx, _) = gradient(&xs, &ys, &ux);
+    let (_, eyy) = gradient(&xs, &ys, &uy);
+    let e = sigma / exx;
+    let nu = -eyy / exx;
+    assert!((e - 70_000.0).abs() < 0.02 * 70_000.0, "E = {e:.0} MPa");
+    assert!((nu - 0.22).abs() < 0.02 * 0.22, "nu = {nu:.4}");
+}
+
+#[test]
+fn energy_is_conserved_without_damping() {
+    let (mut w, _) = hex_block(10, 6, 0.5, 1.0);
+    let mut rng = Rng::new(11);
+    for k in 0..w.p.len() {
+        w.p.vx[k] = rng.range(-1.0, 1.0) * 50.0;
+        w.p.vy[k] = rng.range(-1.0, 1.0) * 50.0;
+        w.p.w[k] = rng.range(-1.0, 1.0) * 100.0;
+    }
+    w.damping = 0.0;
+    let dt = 0.2 * w.critical_dt();
+    w.prepare(dt);
+    let n = w.p.len();
+    // E_n = KE at full step n (mean of the half-step velocities around it) + strain energy at x_n
+    // (normal and bending from x_n; shear once the step has brought the shear forces to x_n)
+    let mut e0 = None;
+    let mut worst: f64 = 0.0;
+    for _ in 0..10_000 {
+        let (se_n, _) = w.strain_energy_split();
+        let (vx0, vy0, w0) = (w.p.vx.clone(), w.p.vy.clone(), w.p.w.clone());
+        w.step(&[]);
+        let se = se_n + w.strain_energy_split().1;
+        let mut ke = 0.0;
+        for k in 0..n {
+            let (vx, vy, om) = (0.5 * (vx0[k] + w.p.vx[k]), 0.5 * (vy0[k] + w.p.vy[k]), 0.5 * (w0[k] + w.p.w[k]));
+            ke += 0.5 * w.p.m[k] * (vx * vx + vy * vy) + 0.5 * w.p.inertia[k] * om * om;
+        }
+        let e = ke + se;
+        let e0 = *e0.get_or_insert(e);
+        worst = worst.max((e - e0).abs() / e0);
+    }
+    assert!(worst < 0.005, "energy drift {:.3} %", 100.0 * worst);
+}
