@@ -133,17 +133,20 @@ pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError
         w.bonds.push(Law::Parallel, world::GLASS_GLASS, c, e);
     }
     let pairs = close_pairs(&w, n_glass);
-    if plan.adhesion == Adhesion::SharedNodes && rigid {
-        // the PVB disk becomes a node of the closest glass fragment
-        let mut best: Vec<(f64, u32)> = vec![(f64::MAX, u32::MAX); w.p.len()];
+    // shared nodes: each PVB disk touching glass becomes a node of its closest glass disk only
+    // (one fragment), so a PVB disk lying over a crack cannot glue the two fragments together
+    let mut nearest_glass: Vec<(f64, usize)> = vec![(f64::MAX, usize::MAX); w.p.len()];
+    if plan.adhesion == Adhesion::SharedNodes {
         for &(i, j, gap) in &pairs {
-            if w.p.mat[i] == GLASS && w.p.mat[j] == PVB && gap < best[j].0 {
-                best[j] = (gap, w.p.body[i]);
+            if w.p.mat[i] == GLASS && w.p.mat[j] == PVB && gap < nearest_glass[j].0 {
+                nearest_glass[j] = (gap, i);
             }
         }
-        for (k, &(_, b)) in best.iter().enumerate() {
-            if b != u32::MAX && b != NO_BODY {
-                w.attach(k as u32, b as usize);
+        if rigid {
+            for (k, &(_, g)) in nearest_glass.iter().enumerate() {
+                if g != usize::MAX && w.p.body[g] != NO_BODY {
+                    w.attach(k as u32, w.p.body[g] as usize);
+                }
             }
         }
     }
@@ -164,7 +167,14 @@ pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError
             (GLASS, PVB) | (PVB, GLASS) => {
                 let (c, e) = match plan.adhesion {
                     Adhesion::Calibrated => materials::adhesion_bond(plan, i as u32, j as u32, ri, rj, d, t),
-                    Adhesion::SharedNodes => materials::glass_bond(plan, i as u32, j as u32, ri, rj, d, t, true),
+                    Adhesion::SharedNodes => {
+                        // rigid: already a node of its fragment; bonded: one unbreakable link
+                        let (g, pv) = if w.p.mat[i] == GLASS { (i, j) } else { (j, i) };
+                        if rigid || nearest_glass[pv].1 != g {
+                            continue;
+                        }
+                        materials::glass_bond(plan, i as u32, j as u32, ri, rj, d, t, true)
+                    }
                 };
                 w.bonds.push(Law::Parallel, world::GLASS_PVB, c, e);
             }
