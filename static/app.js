@@ -34,6 +34,7 @@
     tear: '#5a0a3c', // torn PVB-PVB bond
     window: '#1b1f24',
   };
+  const FAILURE_LABEL = { delamination: 'delamination', interlayer_tearing: 'tearing', none: 'none' };
   const POLL_MS = 1000;
   const LIST_MS = 3000;
 
@@ -51,8 +52,9 @@
     overviewView: null,
   };
   const plots = { curves: [], modulus: null };
+  let lastCurves = [];
   // Hook for the browser test and for poking around in the console.
-  window.fraglam = { state, plots };
+  window.fraglam = { state, plots, colours: C };
 
   // ---------- API ----------
 
@@ -329,19 +331,27 @@
     }
     if (id !== state.sweepId) return;
     state.sweep = sweep;
-    renderHead(sweep);
-    renderCases(sweep);
-    const done = sweep.cases.filter((c) => c.status === 'done').map((c) => c.job_id).sort((a, b) => a - b);
-    const key = done.join(',');
-    if (key !== state.doneKey) {
-      state.doneKey = key;
-      await refreshCurves(id);
-      if (id !== state.sweepId) return;
+    let renderError = null;
+    try {
+      renderHead(sweep);
+      renderCases(sweep);
+      const done = sweep.cases.filter((c) => c.status === 'done').map((c) => c.job_id).sort((a, b) => a - b);
+      const key = done.join(',');
+      if (key !== state.doneKey) {
+        state.doneKey = key;
+        await refreshCurves(id);
+        if (id !== state.sweepId) return;
+      }
+      renderModulus(sweep);
+      renderSnapJobs(sweep);
+    } catch (e) {
+      // A drawing bug must not stop the live progress: say so and keep polling.
+      console.error(e);
+      renderError = e;
+      setStatus(`page error: ${e.message}`, true);
     }
-    renderModulus(sweep);
-    renderSnapJobs(sweep);
     if (finished(sweep)) {
-      setStatus(`sweep ${id} finished`);
+      if (!renderError) setStatus(`sweep ${id} finished`);
       $('sweep-view').dataset.state = 'finished';
       refreshList();
     } else {
@@ -390,7 +400,7 @@
       }
       if (c.error) st.title = c.error;
       tr.append(st);
-      for (const t of [fmt(m.initial_modulus_mpa, 1), fmt(m.peak_stress_mpa, 2), (m.failure_mode || '–').replace('_', ' ')]) {
+      for (const t of [fmt(m.initial_modulus_mpa, 1), fmt(m.peak_stress_mpa, 2), FAILURE_LABEL[m.failure_mode] || m.failure_mode || '–']) {
         const td = document.createElement('td');
         td.textContent = t;
         tr.append(td);
@@ -401,17 +411,28 @@
     }
   }
 
+  // The service cancels a whole sweep in one call; per-job cancel is the contract's fallback.
   async function cancelUnfinished() {
     const sweep = state.sweep;
     if (!sweep) return;
-    const open = sweep.cases.filter((c) => c.status === 'queued' || c.status === 'running');
-    for (const c of open) {
-      try {
-        await api('POST', `/api/jobs/${c.job_id}/cancel`);
-      } catch (e) {
-        if (e.status !== 409) setStatus(`cancel job ${c.job_id}: ${e.message}`, true);
+    try {
+      await api('POST', `/api/sweeps/${sweep.id}/cancel`);
+    } catch (e) {
+      if (e.status !== 404 && e.status !== 405) {
+        setStatus(`cancel sweep ${sweep.id}: ${e.message}`, true);
+        return;
+      }
+      const open = sweep.cases.filter((c) => c.status === 'queued' || c.status === 'running');
+      for (const c of open) {
+        try {
+          await api('POST', `/api/jobs/${c.job_id}/cancel`);
+        } catch (e2) {
+          if (e2.status !== 409) setStatus(`cancel job ${c.job_id}: ${e2.message}`, true);
+        }
       }
     }
+    clearTimeout(state.pollTimer);
+    pollSweep();
   }
 
   // ---------- plots ----------
@@ -431,6 +452,7 @@
   }
 
   function destroyPlots() {
+    lastCurves = [];
     for (const p of plots.curves) p.u.destroy();
     plots.curves = [];
     if (plots.modulus) plots.modulus.destroy();
@@ -471,6 +493,7 @@
   }
 
   function renderCurves(curves) {
+    lastCurves = curves;
     for (const p of plots.curves) p.u.destroy();
     plots.curves = [];
     const box = $('curve-plots');
@@ -491,6 +514,8 @@
     }
     if (xmax <= 0) xmax = 1;
     if (ymax <= ymin) ymax = ymin + 1;
+    // Per-plot stress axes by default (shared-node cases can peak 30x higher than calibrated ones).
+    const yRange = $('curves-common').checked ? [Math.min(0, ymin), ymax * 1.05] : (u, lo, hi) => [Math.min(0, lo), hi > lo ? hi * 1.05 : lo + 1];
     const present = COMBOS.filter(([k, a]) => (state.sweep ? state.sweep.cases : curves).some((c) => c.cracks === k && c.adhesion === a));
     if (present.length === 0) {
       box.innerHTML = '<p class="placeholder">No finished cases yet.</p>';
@@ -525,7 +550,7 @@
           title,
           width: plotWidth(cell),
           height: 260,
-          scales: { x: { time: false, range: [0, xmax] }, y: { range: [Math.min(0, ymin), ymax * 1.05] } },
+          scales: { x: { time: false, range: [0, xmax] }, y: { range: yRange } },
           axes: [
             { label: 'strain [-]', size: 40 },
             { label: 'equivalent stress [MPa]', size: 55 },
@@ -543,7 +568,8 @@
 
   function renderModulus(sweep) {
     const curves = (sweep.modulus_curves || []).filter((m) => m.n50 && m.n50.length > 0);
-    const key = JSON.stringify(curves);
+    const log = $('modulus-log').checked;
+    const key = JSON.stringify(curves) + log;
     if (key === state.modulusKey && plots.modulus) return;
     state.modulusKey = key;
     if (plots.modulus) plots.modulus.destroy();
@@ -555,7 +581,8 @@
       return;
     }
     curves.sort((p, q) => comboIndex(p) - comboIndex(q));
-    const tables = curves.map((m) => monotone(m.n50, m.initial_modulus_mpa));
+    // A log axis cannot show moduli <= 0; those points are left out rather than faked.
+    const tables = curves.map((m) => monotone(m.n50, log ? m.initial_modulus_mpa.map((v) => (v > 0 ? v : null)) : m.initial_modulus_mpa));
     const data = tables.length === 1 ? tables[0] : uPlot.join(tables);
     let xmax = 0;
     for (const m of curves) for (const v of m.n50) xmax = Math.max(xmax, v);
@@ -577,7 +604,10 @@
       {
         width: plotWidth(box),
         height: 300,
-        scales: { x: { time: false, range: [0, xmax * 1.05 || 1] }, y: { range: (u, lo, hi) => [Math.min(0, lo), hi * 1.08 || 1] } },
+        scales: {
+          x: { time: false, range: [0, xmax * 1.05 || 1] },
+          y: log ? { distr: 3 } : { range: (u, lo, hi) => [Math.min(0, lo), hi * 1.08 || 1] },
+        },
         axes: [
           { label: 'N50 [-]', size: 40 },
           { label: 'initial modulus [MPa]', size: 60 },
@@ -656,6 +686,8 @@
     let y1 = -Infinity;
     let p0 = Infinity;
     let p1 = -Infinity;
+    const rSum = [0, 0];
+    const rN = [0, 0];
     for (const s of job.result.snapshots || []) {
       for (let i = 0; i < s.x_mm.length; i++) {
         const r = s.r_mm[i];
@@ -663,7 +695,10 @@
         x1 = Math.max(x1, s.x_mm[i] + r);
         y0 = Math.min(y0, s.y_mm[i] - r);
         y1 = Math.max(y1, s.y_mm[i] + r);
-        if (s.material[i] === 1) {
+        const mat = s.material[i] === 1 ? 1 : 0;
+        rSum[mat] += r;
+        rN[mat] += 1;
+        if (mat === 1) {
           p0 = Math.min(p0, s.y_mm[i]);
           p1 = Math.max(p1, s.y_mm[i]);
         }
@@ -677,7 +712,9 @@
     }
     if (!Number.isFinite(x0)) [x0, x1, y0, y1] = [0, 1, 0, 1];
     const pvbMid = Number.isFinite(p0) ? (p0 + p1) / 2 : (y0 + y1) / 2;
-    job._bounds = { x0, x1, y0, y1, pvbMid };
+    const meanR = (m) => (rN[m] > 0 ? rSum[m] / rN[m] : 0);
+    const bondMm = meanR(0) + meanR(1) || 2 * Math.max(meanR(0), meanR(1)) || 0.5;
+    job._bounds = { x0, x1, y0, y1, pvbMid, bondMm };
     return job._bounds;
   }
 
@@ -689,14 +726,15 @@
     const broken = last.broken || [];
     if (broken.length > 0) {
       const bins = new Map();
-      for (const s of broken) {
-        const x = (s[0] + s[2]) / 2;
+      broken.forEach((seg, i) => {
+        const m = bondMark(seg, (last.broken_kind || [])[i] === 1 ? 1 : 0, b.bondMm, b.pvbMid);
+        const x = (m[0] + m[2]) / 2;
         const k = Math.floor((x - b.x0) / winMm);
         const e = bins.get(k) || { n: 0, sum: 0 };
         e.n += 1;
         e.sum += x;
         bins.set(k, e);
-      }
+      });
       let best = null;
       for (const e of bins.values()) if (!best || e.n > best.n) best = e;
       return best.sum / best.n;
@@ -773,7 +811,9 @@
         ctx.stroke();
       }
     }
-    // Broken bonds last, on top; at least 2 px so one bond is visible in the overview.
+    // Broken bonds last, on top. The engine gives each as the segment between the two particle
+    // centres now, which stretches as the specimen opens; mark it one bond length long where it
+    // broke instead: glass-PVB at the glass end (the debonded interface), PVB-PVB at the middle.
     const kinds = snap.broken_kind || [];
     ctx.lineCap = 'round';
     ctx.lineWidth = Math.max(2, Math.min(4, v.s * 0.06));
@@ -782,12 +822,32 @@
       ctx.beginPath();
       (snap.broken || []).forEach((b, i) => {
         if ((kinds[i] === 1 ? 1 : 0) !== kind) return;
-        if (!inX(b[0], 1) && !inX(b[2], 1)) return;
-        ctx.moveTo(X(b[0]), Y(b[1]));
-        ctx.lineTo(X(b[2]), Y(b[3]));
+        const m = bondMark(b, kind, v.bondMm, v.pvbMid);
+        if (!inX(m[0], 1) && !inX(m[2], 1)) return;
+        ctx.moveTo(X(m[0]), Y(m[1]));
+        ctx.lineTo(X(m[2]), Y(m[3]));
       });
       ctx.stroke();
     }
+  }
+
+  // Segment of at most len mm for a broken bond b = [x1, y1, x2, y2]: from the glass end (the end
+  // farther from the interlayer mid-plane) for glass-PVB, centred for PVB-PVB.
+  function bondMark(b, kind, len, pvbMid) {
+    let [x1, y1, x2, y2] = b;
+    const dx = x2 - x1;
+    const dy = y2 - y1;
+    const d = Math.hypot(dx, dy);
+    if (!(d > len)) return b;
+    const ux = dx / d;
+    const uy = dy / d;
+    if (kind === 1) {
+      if (Math.abs(y2 - pvbMid) > Math.abs(y1 - pvbMid)) return [x2, y2, x2 - ux * len, y2 - uy * len];
+      return [x1, y1, x1 + ux * len, y1 + uy * len];
+    }
+    const cx = (x1 + x2) / 2;
+    const cy = (y1 + y2) / 2;
+    return [cx - (ux * len) / 2, cy - (uy * len) / 2, cx + (ux * len) / 2, cy + (uy * len) / 2];
   }
 
   function drawSnapshot() {
@@ -806,7 +866,7 @@
     const sO = (wCss - 8) / (b.x1 - b.x0);
     const hO = Math.max(40, Math.ceil((b.y1 - b.y0) * sO + 8));
     const o = sizeCanvas(ov, hO);
-    const vo = { x0: b.x0 - 4 / sO, y0: b.y0 - 4 / sO, s: sO };
+    const vo = { x0: b.x0 - 4 / sO, y0: b.y0 - 4 / sO, s: sO, bondMm: b.bondMm, pvbMid: b.pvbMid };
     drawWorld(o.ctx, snap, vo, o.w, o.h);
     state.overviewView = vo;
     // Detail: a window of the chosen width around the centre, interlayer in the middle.
@@ -814,7 +874,7 @@
     if (state.snapCentreMm === null) state.snapCentreMm = defaultCentre(snaps, b, winMm);
     const d = sizeCanvas(de, 380);
     const sD = d.w / winMm;
-    const vd = { x0: state.snapCentreMm - winMm / 2, y0: b.pvbMid - d.h / sD / 2, s: sD };
+    const vd = { x0: state.snapCentreMm - winMm / 2, y0: b.pvbMid - d.h / sD / 2, s: sD, bondMm: b.bondMm, pvbMid: b.pvbMid };
     drawWorld(d.ctx, snap, vd, d.w, d.h);
     // Where the detail window is, on the overview.
     const ctx = o.ctx;
@@ -868,6 +928,8 @@
     initForm();
     initSnapshot();
     $('sweep-cancel').addEventListener('click', cancelUnfinished);
+    $('curves-common').addEventListener('change', () => renderCurves(lastCurves));
+    $('modulus-log').addEventListener('change', () => state.sweep && renderModulus(state.sweep));
     await refreshList();
     scheduleList();
     const m = /sweep=(\d+)/.exec(location.hash);

@@ -72,22 +72,33 @@ async function main() {
   });
   const problems = [];
   let expect422 = false;
+  // The first browser error ends any wait below at once, with that error as the reason.
+  let onProblem = null;
+  const problem = new Promise((_, reject) => {
+    onProblem = reject;
+  });
+  problem.catch(() => {});
+  const report = (msg) => {
+    problems.push(msg);
+    onProblem(new Error(`browser reported: ${msg}`));
+  };
+  const guard = (p) => Promise.race([p, problem]);
   const page = ctx.pages()[0] || (await ctx.newPage());
   page.on('console', (m) => {
     if (m.type() !== 'error') return;
     // The deliberate bad request below makes Chromium log the 422 response itself.
     if (expect422 && /status of 422/.test(m.text())) return;
-    problems.push(`console: ${m.text()}`);
+    report(`console: ${m.text()}`);
   });
-  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
-  page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()} ${r.failure() && r.failure().errorText}`));
+  page.on('pageerror', (e) => report(`page error: ${e.message}`));
+  page.on('requestfailed', (r) => report(`request failed: ${r.url()} ${r.failure() && r.failure().errorText}`));
   page.on('response', (r) => {
-    if (r.status() >= 400 && !(expect422 && r.status() === 422)) problems.push(`HTTP ${r.status()} for ${r.url()}`);
+    if (r.status() >= 400 && !(expect422 && r.status() === 422)) report(`HTTP ${r.status()} for ${r.url()}`);
   });
 
   try {
-    await page.goto(baseUrl, { waitUntil: 'load' });
-    await page.waitForSelector('#sweep-form');
+    await guard(page.goto(baseUrl, { waitUntil: 'load' }));
+    await guard(page.waitForSelector('#sweep-form'));
     if (!(await page.$('#validation'))) fail('no #validation container');
     const hasUplot = await page.evaluate(() => typeof window.uPlot === 'function');
     if (!hasUplot) fail('vendored uPlot did not load');
@@ -96,7 +107,7 @@ async function main() {
     await page.fill('#f-n50', '10, -5');
     expect422 = true;
     await page.click('#f-submit');
-    await page.waitForSelector('#form-error:not([hidden])', { timeout: 10000 });
+    await guard(page.waitForSelector('#form-error:not([hidden])', { timeout: 10000 }));
     const errText = await page.textContent('#form-error');
     expect422 = false;
     if (!/n50/.test(errText)) fail(`error box does not name the n50 field: "${errText}"`);
@@ -114,9 +125,9 @@ async function main() {
     const count = await page.textContent('#f-count');
     if (!/^4 cases/.test(count)) fail(`case count shows "${count}", expected 4 cases`);
     await page.click('#f-submit');
-    await page.waitForSelector('#form-error', { state: 'hidden', timeout: 10000 });
+    await guard(page.waitForSelector('#form-error', { state: 'hidden', timeout: 10000 }));
     const t0 = Date.now();
-    await page.waitForSelector('#sweep-view[data-state=finished]', { timeout: SWEEP_TIMEOUT_MS });
+    await guard(page.waitForSelector('#sweep-view[data-state=finished]', { timeout: SWEEP_TIMEOUT_MS }));
     const sweepMs = Date.now() - t0;
     const sweep = await page.evaluate(() => window.fraglam.state.sweep);
     if (sweep.cases.length !== 4) fail(`sweep has ${sweep.cases.length} cases, expected 4`);
@@ -126,7 +137,7 @@ async function main() {
     if (!/browser test/.test(listed)) fail('sweep list does not show the new sweep');
 
     // 3. Stress-strain plots: one per (cracks, adhesion) with one series per N50, drawn.
-    await page.waitForFunction(() => window.fraglam.plots.curves.length === 2 && window.fraglam.plots.modulus, null, { timeout: 20000 });
+    await guard(page.waitForFunction(() => window.fraglam.plots.curves.length === 2 && window.fraglam.plots.modulus, null, { timeout: 20000 }));
     const curveInfo = await page.evaluate(() =>
       window.fraglam.plots.curves.map((p) => ({
         key: p.key,
@@ -179,8 +190,12 @@ async function main() {
     }
 
     // 5. Specimen snapshot: glass, fragments and PVB on both canvases.
-    await page.waitForSelector('#snap-detail[data-drawn]', { timeout: 20000 });
-    const snapColours = await page.evaluate(() => ({ pvb: '#f28e2b', glass: '#8fa6bf', frag: '#d5dfea' }));
+    await guard(page.waitForSelector('#snap-detail[data-drawn]', { timeout: 20000 }));
+    // The page's own palette (a colour change in app.js must not break the test).
+    const snapColours = await page.evaluate(() => {
+      const c = window.fraglam.colours;
+      return { pvb: c.pvb, glass: c.glass, frag: c.fragFill };
+    });
     const snap = {};
     for (const [name, hex] of Object.entries(snapColours)) {
       const [ov, de] = await countColour(page, '#snap-overview, #snap-detail', parseRgb(hex), 6);
@@ -194,11 +209,11 @@ async function main() {
     const nSnaps = await page.evaluate(() => Number(document.getElementById('snap-slider').max) + 1);
     if (nSnaps < 2) fail(`only ${nSnaps} snapshot(s) to step through`);
     await page.fill('#snap-slider', '0');
-    await page.waitForFunction(() => /:0$/.test(document.getElementById('snap-detail').dataset.drawn));
+    await guard(page.waitForFunction(() => /:0$/.test(document.getElementById('snap-detail').dataset.drawn)));
     const label0 = await page.textContent('#snap-label');
     if (!/u = 0\.00 mm/.test(label0)) fail(`first snapshot label "${label0}"`);
     await page.fill('#snap-slider', String(nSnaps - 1));
-    await page.waitForFunction((n) => document.getElementById('snap-detail').dataset.drawn.endsWith(`:${n - 1}`), nSnaps);
+    await guard(page.waitForFunction((n) => document.getElementById('snap-detail').dataset.drawn.endsWith(`:${n - 1}`), nSnaps));
     const label = await page.textContent('#snap-label');
 
     const shot = path.join(outDir, 'page.png');

@@ -1,0 +1,134 @@
+//! Request extractors that fail with [`ApiError`] instead of axum's plain-text rejections:
+//! a JSON body (any content type, so `curl -d @spec.json` works; size-limited by
+//! `DefaultBodyLimit`), a numeric path id, and query parameters parsed with their names in errors.
+
+use super::error::ApiError;
+use axum::body::Bytes;
+use axum::extract::{FromRequest, FromRequestParts, Path, Query, Request};
+use axum::http::request::Parts;
+use axum::http::StatusCode;
+use std::collections::BTreeMap;
+
+/// Largest accepted request body, bytes (a spec is a few hundred bytes; measurements may be large).
+pub const MAX_BODY_BYTES: usize = 2 * 1024 * 1024;
+
+/// A request body parsed as JSON: 413 if too large, 400 (with line and column) if malformed.
+pub struct JsonBody(pub serde_json::Value);
+
+impl<S: Send + Sync> FromRequest<S> for JsonBody {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
+        let bytes = Bytes::from_request(req, state).await.map_err(|e| {
+            if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                ApiError::new(
+                    StatusCode::PAYLOAD_TOO_LARGE,
+                    "payload_too_large",
+                    format!("request body is larger than the limit of {MAX_BODY_BYTES} bytes"),
+                )
+            } else {
+                ApiError::bad_request("bad_body", format!("cannot read the request body: {e}"))
+            }
+        })?;
+        if bytes.iter().all(u8::is_ascii_whitespace) {
+            return Err(ApiError::bad_request(
+                "malformed_json",
+                "empty request body; expected a JSON object",
+            ));
+        }
+        serde_json::from_slice(&bytes).map(JsonBody).map_err(|e| {
+            ApiError::bad_request(
+                "malformed_json",
+                format!(
+                    "malformed JSON at line {}, column {}: {e}",
+                    e.line(),
+                    e.column()
+                ),
+            )
+        })
+    }
+}
+
+/// A numeric id from the last path segment (`/api/jobs/{id}`); anything else is an unknown id.
+pub struct Id(pub i64);
+
+impl<S: Send + Sync> FromRequestParts<S> for Id {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, ApiError> {
+        let Path(raw) = Path::<String>::from_request_parts(parts, state)
+            .await
+            .map_err(|e| ApiError::bad_request("bad_path", e.body_text()))?;
+        raw.parse::<i64>().map(Id).map_err(|_| {
+            ApiError::new(
+                StatusCode::NOT_FOUND,
+                "not_found",
+                format!("no resource with id `{raw}`"),
+            )
+        })
+    }
+}
+
+/// Query parameters by name, with typed getters whose errors name the parameter (400).
+pub struct QueryParams(BTreeMap<String, String>);
+
+impl<S: Send + Sync> FromRequestParts<S> for QueryParams {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, ApiError> {
+        let Query(map) = Query::<BTreeMap<String, String>>::from_request_parts(parts, state)
+            .await
+            .map_err(|e| ApiError::bad_request("bad_query", e.body_text()))?;
+        Ok(QueryParams(map))
+    }
+}
+
+impl QueryParams {
+    /// Reject parameters not in `known` (a typo would otherwise silently match everything).
+    pub fn only(&self, known: &[&str]) -> Result<(), ApiError> {
+        match self.0.keys().find(|k| !known.contains(&k.as_str())) {
+            Some(k) => Err(ApiError::bad_request(
+                "bad_query",
+                format!("unknown query parameter `{k}`; known: {}", known.join(", ")),
+            )
+            .with_field(k.clone())),
+            None => Ok(()),
+        }
+    }
+
+    /// A string parameter (empty counts as absent, so `?status=` means any).
+    pub fn str(&self, name: &str) -> Option<&str> {
+        self.0
+            .get(name)
+            .map(String::as_str)
+            .filter(|s| !s.is_empty())
+    }
+
+    /// A string parameter that must be one of `allowed`.
+    pub fn one_of(&self, name: &str, allowed: &[&str]) -> Result<Option<String>, ApiError> {
+        match self.str(name) {
+            None => Ok(None),
+            Some(v) if allowed.contains(&v) => Ok(Some(v.to_string())),
+            Some(v) => Err(ApiError::bad_request(
+                "bad_query",
+                format!("`{v}` is not one of {}", allowed.join(", ")),
+            )
+            .with_field(name)),
+        }
+    }
+
+    /// An integer parameter in `[min, max]`.
+    pub fn int(&self, name: &str, min: i64, max: i64) -> Result<Option<i64>, ApiError> {
+        let Some(v) = self.str(name) else {
+            return Ok(None);
+        };
+        match v.parse::<i64>() {
+            Ok(n) if (min..=max).contains(&n) => Ok(Some(n)),
+            _ => Err(ApiError::bad_request(
+                "bad_query",
+                format!("expected an integer in [{min}, {max}], got `{v}`"),
+            )
+            .with_field(name)),
+        }
+    }
+}

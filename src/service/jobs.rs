@@ -1,0 +1,114 @@
+//! Job routes: submit one spec, read a job (with its result when done), list with filters and
+//! pagination, cancel. JSON shapes are those of notes/api-contract.md.
+
+use super::error::ApiError;
+use super::extract::{Id, JsonBody, QueryParams};
+use super::store::{CancelOutcome, JobFilter, JobRecord, NewSimulation, STATUSES};
+use super::{blocking, AppState};
+use crate::spec::parse_spec;
+use axum::extract::State;
+use axum::http::StatusCode;
+use axum::Json;
+use serde_json::{json, Value};
+
+/// Default and largest page size of `GET /api/jobs`.
+const DEFAULT_LIMIT: i64 = 50;
+const MAX_LIMIT: i64 = 1000;
+
+/// API JSON of a job; `result` only when asked for (single-job reads).
+pub fn job_json(j: JobRecord, with_result: bool) -> Result<Value, ApiError> {
+    let parse = |text: &str, what: &str| {
+        serde_json::from_str::<Value>(text).map_err(|e| {
+            ApiError::internal(format!("job {}: stored {what} is unreadable: {e}", j.id))
+        })
+    };
+    let mut v = json!({
+        "id": j.id,
+        "kind": j.kind,
+        "status": j.status,
+        "progress": j.progress,
+        "displacement_mm": j.displacement_mm,
+        "force_n": j.force_n,
+        "spec": parse(&j.payload, "spec")?,
+        "error": j.error,
+        "cached": j.cached,
+        "sweep_id": j.sweep_id,
+        "attempts": j.attempts,
+        "created_at": j.created_at,
+        "started_at": j.started_at,
+        "finished_at": j.finished_at,
+    });
+    if with_result {
+        v["result"] = match &j.result {
+            Some(t) => parse(t, "result")?,
+            None => Value::Null,
+        };
+    }
+    Ok(v)
+}
+
+/// `POST /api/jobs`: validate one spec and queue it (or answer from the cache).
+pub async fn submit(
+    State(state): State<AppState>,
+    JsonBody(spec): JsonBody,
+) -> Result<(StatusCode, Json<Value>), ApiError> {
+    let plan = parse_spec(&spec)?;
+    let sub = blocking(&state, move |st| {
+        Ok(st.store().submit_simulation(&NewSimulation {
+            spec: &spec,
+            plan: &plan,
+        })?)
+    })
+    .await?;
+    if !sub.cached {
+        state.wake_workers();
+    }
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(json!({"id": sub.id, "status": sub.status, "cached": sub.cached})),
+    ))
+}
+
+/// `GET /api/jobs/{id}`.
+pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+    let job = blocking(&state, move |st| Ok(st.store().job(id, true)?))
+        .await?
+        .ok_or_else(|| ApiError::not_found("job", id))?;
+    Ok(Json(job_json(job, true)?))
+}
+
+/// `GET /api/jobs?status=&kind=&test=&sweep_id=&limit=&offset=` (newest first).
+pub async fn list(State(state): State<AppState>, q: QueryParams) -> Result<Json<Value>, ApiError> {
+    q.only(&["status", "kind", "test", "sweep_id", "limit", "offset"])?;
+    let filter = JobFilter {
+        status: q.one_of("status", &STATUSES)?,
+        kind: q.str("kind").map(str::to_string),
+        test: q.one_of("test", &["ut", "tct", "mtct"])?,
+        sweep_id: q.int("sweep_id", 0, i64::MAX)?,
+        limit: q.int("limit", 1, MAX_LIMIT)?.unwrap_or(DEFAULT_LIMIT),
+        offset: q.int("offset", 0, i64::MAX)?.unwrap_or(0),
+    };
+    let (limit, offset) = (filter.limit, filter.offset);
+    let (jobs, total) = blocking(&state, move |st| Ok(st.store().list_jobs(&filter)?)).await?;
+    let jobs = jobs
+        .into_iter()
+        .map(|j| job_json(j, false))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Json(
+        json!({"jobs": jobs, "total": total, "limit": limit, "offset": offset}),
+    ))
+}
+
+/// `POST /api/jobs/{id}/cancel`: 409 if the job already finished.
+pub async fn cancel(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+    match blocking(&state, move |st| Ok(st.store().cancel(id)?)).await? {
+        CancelOutcome::Cancelled => {
+            state.signal_cancel(id);
+            Ok(Json(json!({"id": id, "status": "cancelled"})))
+        }
+        CancelOutcome::NotFound => Err(ApiError::not_found("job", id)),
+        CancelOutcome::AlreadyFinished(s) => Err(ApiError::conflict(format!(
+            "job {id} is already {s}; only queued or running jobs can be cancelled"
+        ))),
+    }
+}
