@@ -220,6 +220,12 @@ async function main() {
     await page.screenshot({ path: shot, fullPage: true });
     await page.locator('#snap-detail').screenshot({ path: path.join(outDir, 'snapshot.png') });
 
+    // The validation loop has its own tab: switching shows it and hides the sweeps.
+    await page.click('#tab-validation');
+    if (!(await page.isVisible('#validation')) || (await page.isVisible('#panel-sweeps'))) fail('Validation tab does not switch panels');
+    await page.click('#tab-sweeps');
+    if (!(await page.isVisible('#curve-plots'))) fail('Sweeps tab does not come back');
+
     if (problems.length) fail(`browser reported:\n  ${problems.join('\n  ')}`);
     console.log(JSON.stringify({ ok: true, sweep_ms: sweepMs, error_shown: errText, curves: curveInfo, modulus: mod, snapshot: snap, snapshots: nSnaps, snap_label: label, screenshot: shot }));
   } finally {
