@@ -3,11 +3,12 @@
 //! - initial modulus: least-squares slope (with intercept) of stress on strain over the points
 //!   with strain in [0, window] (at least the first three points);
 //! - peak: largest stress, with its strain and force;
-//! - failure: the force falls below 20 % of its peak after the peak and stays there to the end;
-//!   the failure strain is the first such point;
-//! - plateau: over the last 40 % of the strain range before failure, the 5-point moving average
-//!   of stress varies by less than 20 % of its mean and the mean is at least half the peak; the
-//!   plateau stress is that mean.
+//! - failure: the force (moving average over 1 % of the points) falls below 20 % of its peak
+//!   after the peak and stays there to the end; the failure strain is the first such point;
+//! - plateau: over the last 40 % of the strain range before failure, the least-squares line of
+//!   stress changes by less than 15 % of the mean stress, the moving average (a tenth of the
+//!   window) stays within 30 % of it, and the mean is at least half the smoothed peak; the
+//!   plateau stress is that mean. (DEM curves are noisy: single bond failures make spikes.)
 
 use crate::engine::result::{Curve, FailureMode, Metrics};
 
@@ -35,15 +36,27 @@ pub fn initial_modulus(x: &[f64], y: &[f64], window: f64) -> f64 {
     }
 }
 
-/// Index of the first point after the peak from which the force stays below 20 % of the peak.
+/// Centred moving average with `half` points on each side.
+pub fn moving_average(v: &[f64], half: usize) -> Vec<f64> {
+    (0..v.len())
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(half), (k + half + 1).min(v.len()));
+            v[a..b].iter().sum::<f64>() / (b - a) as f64
+        })
+        .collect()
+}
+
+/// Index of the first point after the peak from which the smoothed force stays below 20 % of
+/// its peak.
 pub fn failure_index(force: &[f64]) -> Option<usize> {
-    let (ipk, &pk) = force.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    let sm = moving_average(force, (force.len() / 200).max(1));
+    let (ipk, &pk) = sm.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
     if pk <= 0.0 {
         return None;
     }
     let mut first = None;
-    for k in (ipk + 1..force.len()).rev() {
-        if force[k] < 0.2 * pk {
+    for k in (ipk + 1..sm.len()).rev() {
+        if sm[k] < 0.2 * pk {
             first = Some(k);
         } else {
             break;
@@ -52,26 +65,29 @@ pub fn failure_index(force: &[f64]) -> Option<usize> {
     first
 }
 
-/// Plateau stress over the last 40 % of the strain range ending at `end` (exclusive).
-pub fn plateau(strain: &[f64], stress: &[f64], end: usize, peak: f64) -> Option<f64> {
-    if end < 10 || peak <= 0.0 {
+/// Plateau of `y` over the last 40 % of the strain range ending at `end` (exclusive).
+pub fn plateau(strain: &[f64], y: &[f64], end: usize) -> Option<f64> {
+    if end < 10 {
         return None;
     }
     let e_end = strain[end - 1];
     let start = strain[..end].iter().position(|&e| e >= 0.6 * e_end)?;
-    let seg = &stress[start..end];
-    if seg.len() < 5 {
+    let (xs, seg) = (&strain[start..end], &y[start..end]);
+    if seg.len() < 10 {
         return None;
     }
-    let smooth: Vec<f64> = (0..seg.len())
-        .map(|k| {
-            let (a, b) = (k.saturating_sub(2), (k + 3).min(seg.len()));
-            seg[a..b].iter().sum::<f64>() / (b - a) as f64
-        })
-        .collect();
-    let mean = smooth.iter().sum::<f64>() / smooth.len() as f64;
-    let (lo, hi) = smooth.iter().fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
-    if mean >= 0.5 * peak && (hi - lo) < 0.2 * mean {
+    let n = seg.len() as f64;
+    let mean = seg.iter().sum::<f64>() / n;
+    if mean <= 0.0 {
+        return None;
+    }
+    let slope = initial_modulus(xs, seg, f64::INFINITY);
+    let change = slope * (xs[xs.len() - 1] - xs[0]);
+    let half = (seg.len() / 20).max(1);
+    let sm = moving_average(seg, half);
+    let (lo, hi) = sm.iter().fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+    let peak = moving_average(&y[..end], half).into_iter().fold(f64::MIN, f64::max);
+    if change.abs() < 0.15 * mean && hi - lo < 0.3 * mean && mean >= 0.5 * peak {
         Some(mean)
     } else {
         None
@@ -84,9 +100,9 @@ pub fn compute(c: &Curve, window: f64, delaminated: bool) -> Metrics {
     let (ipk, peak) = c.stress_mpa.iter().enumerate().fold((0, f64::MIN), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
     let fail = failure_index(&c.force_n);
     let end = fail.unwrap_or(n);
-    let plateau_stress = plateau(&c.strain, &c.stress_mpa, end, peak.max(0.0));
+    let plateau_stress = plateau(&c.strain, &c.stress_mpa, end);
     // plateau in force units: same window on the force curve
-    let plateau_force = plateau_stress.and_then(|_| plateau(&c.strain, &c.force_n, end, c.force_n.iter().cloned().fold(0.0, f64::max)));
+    let plateau_force = plateau_stress.and_then(|_| plateau(&c.strain, &c.force_n, end));
     let failure_mode = if fail.is_some() {
         FailureMode::InterlayerTearing
     } else if delaminated {
@@ -136,9 +152,12 @@ mod tests {
         }
         let m2 = compute(&c2, 0.01, false);
         assert_eq!(m2.failure_mode, FailureMode::InterlayerTearing);
-        assert!((m2.failure_strain.unwrap() - 0.2).abs() < 1e-9);
+        assert!((m2.failure_strain.unwrap() - 0.2).abs() < 0.005, "within the smoothing window");
         // a steadily rising curve has no plateau
         let rising: Vec<f64> = strain.iter().map(|&e| 10.0 * e).collect();
-        assert_eq!(plateau(&strain, &rising, 400, 4.0), None);
+        assert_eq!(plateau(&strain, &rising, 400), None);
+        // noise of +-20 % around a flat mean is still a plateau
+        let noisy: Vec<f64> = (0..400).map(|k| if k < 50 { 0.1 * k as f64 } else { 5.0 * (1.0 + 0.2 * ((k * 7919 % 13) as f64 / 6.0 - 1.0)) }).collect();
+        assert!((plateau(&strain, &noisy, 400).unwrap() - 5.0).abs() < 0.3);
     }
 }
