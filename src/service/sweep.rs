@@ -474,6 +474,35 @@ mod tests {
     }
 
     #[test]
+    fn local_sweep_writes_each_result_and_the_summary() {
+        let dir = tempfile::tempdir().unwrap();
+        let grid = dir.path().join("grid.json");
+        let grid_json =
+            json!({"n50": [45, 10], "base": {"resolution": "coarse", "displacement_mm": 2}});
+        std::fs::write(&grid, grid_json.to_string()).unwrap();
+        let out = dir.path().join("out");
+        run_local(&grid, &out, 2).unwrap();
+        let summary: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap())
+                .unwrap();
+        let cases = summary["cases"].as_array().unwrap();
+        assert_eq!(cases.len(), 2);
+        for c in cases {
+            assert_eq!(c["status"], "done", "{c}");
+            let file = out.join(c["file"].as_str().unwrap());
+            let r: RunResult =
+                serde_json::from_str(&std::fs::read_to_string(file).unwrap()).unwrap();
+            assert_eq!(json!(r.metrics), c["metrics"]);
+        }
+        assert_eq!(summary["modulus_curves"][0]["n50"], json!([10.0, 45.0]));
+        // a bad grid names the field and writes nothing
+        std::fs::write(&grid, r#"{"n50": [0]}"#).unwrap();
+        let e = run_local(&grid, &dir.path().join("bad"), 1).unwrap_err();
+        assert!(e.contains("n50[0]"), "{e}");
+        assert!(!dir.path().join("bad").exists());
+    }
+
+    #[test]
     fn modulus_curves_group_sort_and_skip_unfinished() {
         let c = modulus_curves([
             ("aligned", "calibrated", 80.0, Some(3.0)),

@@ -128,7 +128,9 @@ impl JobContext {
         let (res, reused) = run_cached(state.store(), plan, &mut span)?;
         self.reused = reused;
         if reused {
-            self.progress(hi, plan.displacement_mm, 0.0);
+            let c = &res.curve;
+            let last = |v: &[f64]| v.last().copied().unwrap_or(f64::NAN);
+            self.progress(hi, last(&c.displacement_mm), last(&c.force_n));
         }
         Ok(res)
     }
