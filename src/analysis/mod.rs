@@ -1,3 +1,8 @@
-//! Pure analysis of results: curve metrics (`metrics.rs`). No I/O, no engine state.
+//! Pure analysis of results: curve metrics (`metrics.rs`), measurements (`measurement.rs`),
+//! comparison with a model (`compare.rs`) and diagnosis of missing effects (`diagnose.rs`).
+//! No I/O, no engine state.
 
 pub mod metrics;
+pub mod compare;
+pub mod diagnose;
+pub mod measurement;

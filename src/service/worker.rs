@@ -34,9 +34,9 @@ const IDLE_POLL: Duration = Duration::from_secs(1);
 pub fn execute(kind: &str, payload: &Value, ctx: &mut JobContext) -> Result<Value, String> {
     match kind {
         SIMULATION => simulate(payload, ctx),
-        // the validation loop's kinds, e.g.
-        // "comparison" => super::validation::run_comparison(payload, ctx),
-        // "diagnosis" => super::validation::run_diagnosis(payload, ctx),
+        // the validation loop's kinds
+        super::validation::COMPARISON => super::validation::run_comparison(payload, ctx),
+        super::validation::DIAGNOSIS => super::validation::run_diagnosis(payload, ctx),
         other => Err(format!("unknown job kind `{other}`")),
     }
 }

@@ -2,6 +2,10 @@
 //! the diagnosis candidates and the page's form all read this table.
 
 use super::{adhesion_loss, edge_debond, glass_contact, pvb_rate, temperature, Effect};
+
+// effects added by users: one module line (the file sits next to this one) and one row below
+#[path = "crack_band_softening.rs"]
+pub mod crack_band_softening;
 use crate::spec::EffectPlan;
 use serde::Serialize;
 
@@ -42,6 +46,7 @@ pub static REGISTRY: &[EffectInfo] = &[
     pvb_rate::INFO,
     temperature::INFO,
     glass_contact::INFO,
+    crack_band_softening::INFO,
 ];
 
 /// The registry (a function so callers do not depend on its storage).

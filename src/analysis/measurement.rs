@@ -1,0 +1,730 @@
+//! Measurements a user uploads to validate the model against: a curve (`displacement_mm,force_n`
+//! or `strain,stress_mpa`, optionally with a per-point uncertainty column such as `force_sd_n`)
+//! or a table of a scalar metric against a test condition (`n50,initial_modulus_mpa`), together
+//! with the test conditions under which it was measured (spec fields: test, n50, cracks,
+//! adhesion, geometry, speed, temperature, ...).
+//!
+//! Parsing is strict and every error names where the problem is: `line 7, column 2` for CSV,
+//! a JSON path (`conditions.n50`, `columns.force_n[3]`) for JSON. [`Measurement::plan`] turns a
+//! measurement plus a model's effects into the engine [`Plan`] that reproduces its conditions.
+//!
+//! Uncertainty: a per-point column (absolute, in the measured quantity's unit), else a scalar
+//! `uncertainty`, else an estimate from the scatter of the data itself: for a smooth curve with
+//! independent noise of standard deviation s, the second difference y[k-1] - 2 y[k] + y[k+1] has
+//! variance 6 s^2, so s^2 ~ mean(second difference^2) / 6 (a standard difference-based noise
+//! estimator, e.g. Gasser, Sroka & Jennen-Steinmetz 1986). The source is recorded.
+
+use crate::spec::{parse_spec, EffectSpec, Plan, SpecError};
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+/// Curve abscissae we accept (column names carry the unit).
+pub const CURVE_X: &[&str] = &["displacement_mm", "strain"];
+/// Curve ordinates we accept.
+pub const CURVE_Y: &[&str] = &["force_n", "stress_mpa"];
+/// Test conditions that may vary row by row in a table (numeric spec fields).
+pub const TABLE_X: &[&str] = &[
+    "n50",
+    "temperature_c",
+    "speed_mm_s",
+    "interlayer_mm",
+    "glass_mm",
+    "length_mm",
+    "width_mm",
+];
+/// Scalar results a table may hold (fields of the result metrics, plus the debonded length).
+pub const TABLE_Y: &[&str] = &[
+    "initial_modulus_mpa",
+    "peak_stress_mpa",
+    "peak_force_n",
+    "peak_strain",
+    "plateau_stress_mpa",
+    "plateau_force_n",
+    "failure_strain",
+    "debonded_length_mm",
+];
+
+/// What was measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MeasuredKind {
+    /// A load curve: `y` against `x` along one test.
+    Curve,
+    /// One scalar per row, each row a test at a different value of the condition `x`.
+    Table,
+}
+
+/// Where the per-point uncertainty came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UncertaintySource {
+    /// A per-point column of the upload.
+    Column,
+    /// A scalar `uncertainty` given with the upload.
+    Given,
+    /// Estimated from the scatter of the data (second differences).
+    Estimated,
+}
+
+/// A validated measurement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Measurement {
+    pub name: String,
+    /// Spec fields of the test conditions (normalised names; no `effects`).
+    pub conditions: Map<String, Value>,
+    pub kind: MeasuredKind,
+    /// Name of the abscissa column (e.g. `displacement_mm`, `n50`).
+    pub x_name: String,
+    /// Name of the measured quantity (e.g. `force_n`, `initial_modulus_mpa`).
+    pub y_name: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    /// Standard uncertainty of each `y`, same unit, > 0.
+    pub sd: Vec<f64>,
+    pub uncertainty_source: UncertaintySource,
+}
+
+/// A parse error with its location: `line`/`column` for CSV (1-based), `field` for JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
+#[error("{}{message}", location(.line, .column, .field))]
+pub struct MeasurementError {
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    pub field: Option<String>,
+    pub message: String,
+}
+
+fn location(line: &Option<usize>, column: &Option<usize>, field: &Option<String>) -> String {
+    match (line, column, field) {
+        (Some(l), Some(c), _) => format!("line {l}, column {c}: "),
+        (Some(l), None, _) => format!("line {l}: "),
+        (None, _, Some(f)) if !f.is_empty() => format!("{f}: "),
+        _ => String::new(),
+    }
+}
+
+impl MeasurementError {
+    fn at(line: usize, column: Option<usize>, message: impl Into<String>) -> Self {
+        MeasurementError {
+            line: Some(line),
+            column,
+            field: None,
+            message: message.into(),
+        }
+    }
+    fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
+        MeasurementError {
+            line: None,
+            column: None,
+            field: Some(field.into()),
+            message: message.into(),
+        }
+    }
+}
+
+/// Column layout found in a header.
+struct Layout {
+    kind: MeasuredKind,
+    x: (usize, String),
+    y: (usize, String),
+    sd: Option<usize>,
+}
+
+/// Names accepted for the uncertainty of `y` (`force_n` -> `force_sd_n`, `force_n_sd`, `sd`).
+fn sd_names(y: &str) -> Vec<String> {
+    let mut v = vec![
+        format!("{y}_sd"),
+        "sd".to_string(),
+        "uncertainty".to_string(),
+    ];
+    if let Some(pos) = y.rfind('_') {
+        let (base, unit) = (&y[..pos], &y[pos + 1..]);
+        v.insert(0, format!("{base}_sd_{unit}"));
+    } else {
+        v.insert(0, format!("{y}_sd"));
+    }
+    v
+}
+
+/// Find x, y and the optional uncertainty column among the header names.
+fn layout(names: &[String]) -> Result<Layout, (usize, String)> {
+    let find = |set: &[&str]| names.iter().position(|n| set.contains(&n.as_str()));
+    let (kind, xi, yi) = if let (Some(xi), Some(yi)) = (find(CURVE_X), find(CURVE_Y)) {
+        (MeasuredKind::Curve, xi, yi)
+    } else if let (Some(xi), Some(yi)) = (find(TABLE_X), find(TABLE_Y)) {
+        (MeasuredKind::Table, xi, yi)
+    } else {
+        return Err((
+            0,
+            format!(
+                "header must name an abscissa and a measured quantity with units: a curve ({} with {}) or a table ({} with {}); got {}",
+                CURVE_X.join("|"),
+                CURVE_Y.join("|"),
+                TABLE_X.join("|"),
+                TABLE_Y.join("|"),
+                names.join(",")
+            ),
+        ));
+    };
+    let y = names[yi].clone();
+    let sd = sd_names(&y)
+        .iter()
+        .find_map(|s| names.iter().position(|n| n == s));
+    for (k, n) in names.iter().enumerate() {
+        if k != xi && k != yi && Some(k) != sd {
+            return Err((
+                k,
+                format!(
+                    "unexpected column `{n}`; expected {}, {} and optionally {}",
+                    names[xi],
+                    y,
+                    sd_names(&y)[0]
+                ),
+            ));
+        }
+    }
+    Ok(Layout {
+        kind,
+        x: (xi, names[xi].clone()),
+        y: (yi, y),
+        sd,
+    })
+}
+
+/// Columns parsed from CSV or JSON, before conditions are attached.
+#[derive(Debug, Clone)]
+pub struct Columns {
+    pub kind: MeasuredKind,
+    pub x_name: String,
+    pub y_name: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub sd: Option<Vec<f64>>,
+}
+
+/// Parse CSV text: one header row of column names with units, then numeric rows. Blank lines
+/// and lines starting with `#` are skipped; separators `,`, `;` or tab.
+pub fn parse_csv(text: &str) -> Result<Columns, MeasurementError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let (hline, header) = lines.next().ok_or_else(|| {
+        MeasurementError::at(
+            1,
+            None,
+            "empty file: expected a header row such as `displacement_mm,force_n`",
+        )
+    })?;
+    let sep = [',', ';', '\t']
+        .into_iter()
+        .find(|c| header.contains(*c))
+        .unwrap_or(',');
+    let names: Vec<String> = header
+        .split(sep)
+        .map(|s| s.trim().trim_matches('"').to_ascii_lowercase())
+        .collect();
+    let lay = layout(&names).map_err(|(c, m)| MeasurementError::at(hline + 1, Some(c + 1), m))?;
+    let (mut x, mut y, mut sd) = (vec![], vec![], vec![]);
+    for (ln, line) in lines {
+        let cells: Vec<&str> = line.split(sep).map(|s| s.trim()).collect();
+        if cells.len() != names.len() {
+            return Err(MeasurementError::at(
+                ln + 1,
+                None,
+                format!("expected {} values, found {}", names.len(), cells.len()),
+            ));
+        }
+        let num = |k: usize| -> Result<f64, MeasurementError> {
+            let v: f64 = cells[k].trim_matches('"').parse().map_err(|_| {
+                MeasurementError::at(
+                    ln + 1,
+                    Some(k + 1),
+                    format!("`{}` is not a number (column {})", cells[k], names[k]),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(MeasurementError::at(
+                    ln + 1,
+                    Some(k + 1),
+                    format!("{} must be finite", names[k]),
+                ));
+            }
+            Ok(v)
+        };
+        x.push(num(lay.x.0)?);
+        y.push(num(lay.y.0)?);
+        if let Some(s) = lay.sd {
+            let v = num(s)?;
+            if v <= 0.0 {
+                return Err(MeasurementError::at(
+                    ln + 1,
+                    Some(s + 1),
+                    format!("uncertainty {} must be > 0, got {v}", names[s]),
+                ));
+            }
+            sd.push(v);
+        }
+    }
+    finish_columns(lay, x, y, sd).map_err(|(row, m)| {
+        // report the data line of the offending row
+        let line = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+            .nth(row + 1)
+            .map(|(k, _)| k + 1)
+            .unwrap_or(hline + 1);
+        MeasurementError::at(line, None, m)
+    })
+}
+
+/// Parse JSON columns: `{"displacement_mm": [..], "force_n": [..], "force_sd_n": [..]?}`.
+pub fn parse_json_columns(v: &Value, path: &str) -> Result<Columns, MeasurementError> {
+    let obj = v.as_object().ok_or_else(|| {
+        MeasurementError::field(path, "must be an object of equal-length number arrays")
+    })?;
+    let names: Vec<String> = obj.keys().cloned().collect();
+    let lay = layout(&names).map_err(|(c, m)| {
+        MeasurementError::field(
+            format!("{path}.{}", names.get(c).cloned().unwrap_or_default()),
+            m,
+        )
+    })?;
+    let col = |name: &str| -> Result<Vec<f64>, MeasurementError> {
+        let arr = obj[name].as_array().ok_or_else(|| {
+            MeasurementError::field(format!("{path}.{name}"), "must be an array of numbers")
+        })?;
+        arr.iter()
+            .enumerate()
+            .map(|(k, e)| {
+                e.as_f64().filter(|f| f.is_finite()).ok_or_else(|| {
+                    MeasurementError::field(
+                        format!("{path}.{name}[{k}]"),
+                        format!("must be a finite number, got {e}"),
+                    )
+                })
+            })
+            .collect()
+    };
+    let x = col(&lay.x.1)?;
+    let y = col(&lay.y.1)?;
+    let sd = match lay.sd {
+        Some(s) => {
+            let c = col(&names[s])?;
+            if let Some(k) = c.iter().position(|&v| v <= 0.0) {
+                return Err(MeasurementError::field(
+                    format!("{path}.{}[{k}]", names[s]),
+                    "uncertainty must be > 0",
+                ));
+            }
+            c
+        }
+        None => vec![],
+    };
+    if x.len() != y.len() || (!sd.is_empty() && sd.len() != x.len()) {
+        return Err(MeasurementError::field(
+            path,
+            format!(
+                "columns differ in length ({} {}, {} {})",
+                x.len(),
+                lay.x.1,
+                y.len(),
+                lay.y.1
+            ),
+        ));
+    }
+    let xn = lay.x.1.clone();
+    finish_columns(lay, x, y, sd)
+        .map_err(|(row, m)| MeasurementError::field(format!("{path}.{xn}[{row}]"), m))
+}
+
+/// Checks shared by both formats; errors carry the data-row index.
+fn finish_columns(
+    lay: Layout,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    sd: Vec<f64>,
+) -> Result<Columns, (usize, String)> {
+    let min_rows = if lay.kind == MeasuredKind::Curve {
+        3
+    } else {
+        1
+    };
+    if x.len() < min_rows {
+        return Err((
+            x.len().saturating_sub(1),
+            format!("need at least {min_rows} data rows, found {}", x.len()),
+        ));
+    }
+    if lay.kind == MeasuredKind::Curve {
+        if let Some(k) = x.iter().position(|&v| v < 0.0) {
+            return Err((k, format!("{} must be >= 0, got {}", lay.x.1, x[k])));
+        }
+        if let Some(k) = (1..x.len()).find(|&k| x[k] <= x[k - 1]) {
+            return Err((
+                k,
+                format!(
+                    "{} must increase from row to row ({} after {})",
+                    lay.x.1,
+                    x[k],
+                    x[k - 1]
+                ),
+            ));
+        }
+    }
+    Ok(Columns {
+        kind: lay.kind,
+        x_name: lay.x.1,
+        y_name: lay.y.1,
+        x,
+        y,
+        sd: if sd.is_empty() { None } else { Some(sd) },
+    })
+}
+
+/// Normalise and validate the test conditions: aliases (`speed` -> `speed_mm_s`, `temperature`
+/// -> `temperature_c`, `geometry` {length_mm, width_mm, interlayer_mm, glass_mm} flattened), then
+/// the spec parser checks every field. Errors carry `conditions.<field>`.
+pub fn normalise_conditions(v: &Value) -> Result<Map<String, Value>, MeasurementError> {
+    let obj = v.as_object().ok_or_else(|| {
+        MeasurementError::field(
+            "conditions",
+            "must be an object of spec fields, e.g. {\"test\": \"mtct\", \"n50\": 45}",
+        )
+    })?;
+    let mut out = Map::new();
+    for (k, val) in obj {
+        match k.as_str() {
+            "speed" => {
+                out.insert("speed_mm_s".into(), val.clone());
+            }
+            "temperature" => {
+                out.insert("temperature_c".into(), val.clone());
+            }
+            "geometry" => {
+                let g = val.as_object().ok_or_else(|| {
+                    MeasurementError::field(
+                        "conditions.geometry",
+                        "must be an object: length_mm, width_mm, interlayer_mm, glass_mm",
+                    )
+                })?;
+                for (gk, gv) in g {
+                    if ![
+                        "length_mm",
+                        "width_mm",
+                        "interlayer_mm",
+                        "glass_mm",
+                        "crack_x_mm",
+                    ]
+                    .contains(&gk.as_str())
+                    {
+                        return Err(MeasurementError::field(format!("conditions.geometry.{gk}"), "unknown geometry field; known: length_mm, width_mm, interlayer_mm, glass_mm, crack_x_mm"));
+                    }
+                    out.insert(gk.clone(), gv.clone());
+                }
+            }
+            "effects" => {
+                return Err(MeasurementError::field(
+                    "conditions.effects",
+                    "effects belong to the model, not to the measurement conditions",
+                ))
+            }
+            _ => {
+                out.insert(k.clone(), val.clone());
+            }
+        }
+    }
+    if !out.contains_key("test") {
+        return Err(MeasurementError::field(
+            "conditions.test",
+            "missing: the test (\"ut\", \"tct\" or \"mtct\")",
+        ));
+    }
+    parse_spec(&Value::Object(out.clone())).map_err(|e| {
+        MeasurementError::field(
+            format!("conditions.{}", e.field).trim_end_matches('.'),
+            e.message,
+        )
+    })?;
+    Ok(out)
+}
+
+impl Measurement {
+    /// Attach conditions and uncertainty to parsed columns.
+    pub fn new(
+        name: &str,
+        conditions: Map<String, Value>,
+        cols: Columns,
+        uncertainty: Option<f64>,
+    ) -> Result<Self, MeasurementError> {
+        let name = name.trim();
+        if name.is_empty() {
+            return Err(MeasurementError::field("name", "must not be empty"));
+        }
+        if cols.kind == MeasuredKind::Table && conditions.contains_key(&cols.x_name) {
+            return Err(MeasurementError::field(
+                format!("conditions.{}", cols.x_name),
+                "varies row by row in the table; do not give it in the conditions",
+            ));
+        }
+        let (sd, src) = match (cols.sd, uncertainty) {
+            (Some(s), _) => (s, UncertaintySource::Column),
+            (None, Some(u)) if u.is_finite() && u > 0.0 => {
+                (vec![u; cols.y.len()], UncertaintySource::Given)
+            }
+            (None, Some(u)) => {
+                return Err(MeasurementError::field(
+                    "uncertainty",
+                    format!("must be a finite number > 0, got {u}"),
+                ))
+            }
+            (None, None) => {
+                let s = scatter_sd(&cols.y).ok_or_else(|| {
+                    MeasurementError::field("uncertainty", "cannot estimate the uncertainty from fewer than 5 points or from noise-free data; give an uncertainty column or a scalar `uncertainty`")
+                })?;
+                (vec![s; cols.y.len()], UncertaintySource::Estimated)
+            }
+        };
+        let m = Measurement {
+            name: name.to_string(),
+            conditions,
+            kind: cols.kind,
+            x_name: cols.x_name,
+            y_name: cols.y_name,
+            x: cols.x,
+            y: cols.y,
+            sd,
+            uncertainty_source: src,
+        };
+        // every row must give a valid plan (e.g. a table's n50 values in range)
+        for row in 0..m.rows() {
+            m.plan(&[], row).map_err(|e| {
+                MeasurementError::field(
+                    format!("row {} ({}): {}", row + 1, m.x_name, e.field),
+                    e.message,
+                )
+            })?;
+        }
+        Ok(m)
+    }
+
+    /// Number of simulations needed: 1 for a curve, one per row for a table.
+    pub fn rows(&self) -> usize {
+        match self.kind {
+            MeasuredKind::Curve => 1,
+            MeasuredKind::Table => self.x.len(),
+        }
+    }
+
+    /// The engine plan for simulation `row` (0 for a curve) with the model's effects. The run
+    /// goes 2 % past the last measured point unless the conditions set `displacement_mm`;
+    /// snapshots are off (only the curve is compared).
+    pub fn plan(&self, effects: &[EffectSpec], row: usize) -> Result<Plan, SpecError> {
+        let mut spec = self.conditions.clone();
+        if self.kind == MeasuredKind::Table {
+            spec.insert(self.x_name.clone(), Value::from(self.x[row]));
+        }
+        spec.insert(
+            "effects".into(),
+            serde_json::to_value(effects).map_err(|e| SpecError::new("effects", e.to_string()))?,
+        );
+        spec.entry("snapshots").or_insert(Value::from(0));
+        if self.kind == MeasuredKind::Curve && !spec.contains_key("displacement_mm") {
+            let last = self.x.last().copied().unwrap_or(0.0);
+            let disp = if self.x_name == "strain" {
+                let probe = parse_spec(&Value::Object(spec.clone()))?;
+                // UT strain is true strain ln(L/L0); TCT/MTCT nominal
+                if probe.test == crate::spec::TestKind::Ut {
+                    probe.gauge_length_mm() * last.exp_m1()
+                } else {
+                    probe.gauge_length_mm() * last
+                }
+            } else {
+                last
+            };
+            spec.insert(
+                "displacement_mm".into(),
+                Value::from((disp * 1.02).max(1e-3)),
+            );
+        }
+        parse_spec(&Value::Object(spec))
+    }
+
+    /// Short description of the conditions, e.g. `mtct, N50 20, aligned, calibrated`.
+    pub fn conditions_label(&self, row: Option<usize>) -> String {
+        let mut parts = vec![];
+        let get = |k: &str| {
+            self.conditions
+                .get(k)
+                .map(|v| v.to_string().trim_matches('"').to_string())
+        };
+        parts.push(get("test").unwrap_or_default());
+        let n50 = if self.kind == MeasuredKind::Table && self.x_name == "n50" {
+            row.map(|r| fmt_num(self.x[r]))
+        } else {
+            get("n50")
+        };
+        if let Some(n) = n50 {
+            parts.push(format!("N50 {n}"));
+        }
+        for k in ["cracks", "adhesion"] {
+            if let Some(v) = get(k) {
+                parts.push(v);
+            }
+        }
+        if let Some(t) = get("temperature_c") {
+            parts.push(format!("{t} degC"));
+        }
+        if self.kind == MeasuredKind::Table && self.x_name != "n50" {
+            if let Some(r) = row {
+                parts.push(format!("{} {}", self.x_name, fmt_num(self.x[r])));
+            }
+        }
+        parts.join(", ")
+    }
+}
+
+pub(crate) fn fmt_num(v: f64) -> String {
+    if v == v.round() && v.abs() < 1e9 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// Noise standard deviation from second differences: s^2 = mean((y[k-1] - 2y[k] + y[k+1])^2) / 6.
+pub fn scatter_sd(y: &[f64]) -> Option<f64> {
+    if y.len() < 5 {
+        return None;
+    }
+    let d2: Vec<f64> = y.windows(3).map(|w| w[0] - 2.0 * w[1] + w[2]).collect();
+    let s = (d2.iter().map(|d| d * d).sum::<f64>() / d2.len() as f64 / 6.0).sqrt();
+    (s.is_finite() && s > 0.0).then_some(s)
+}
+
+/// Parse a whole upload in JSON form:
+/// `{"name", "conditions": {...}, "csv": "..."}` or `{"name", "conditions", "columns": {...}}`,
+/// with an optional scalar `"uncertainty"`.
+pub fn parse_upload_json(v: &Value) -> Result<Measurement, MeasurementError> {
+    let obj = v.as_object().ok_or_else(|| {
+        MeasurementError::field(
+            "",
+            "body must be a JSON object with name, conditions and csv or columns",
+        )
+    })?;
+    for k in obj.keys() {
+        if !["name", "conditions", "csv", "columns", "uncertainty"].contains(&k.as_str()) {
+            return Err(MeasurementError::field(
+                k.clone(),
+                "unknown field; known: name, conditions, csv, columns, uncertainty",
+            ));
+        }
+    }
+    let name = obj
+        .get("name")
+        .and_then(|n| n.as_str())
+        .ok_or_else(|| MeasurementError::field("name", "missing or not a string"))?;
+    let cond = normalise_conditions(obj.get("conditions").ok_or_else(|| {
+        MeasurementError::field(
+            "conditions",
+            "missing: the test conditions, e.g. {\"test\": \"mtct\", \"n50\": 45}",
+        )
+    })?)?;
+    let cols = match (obj.get("csv"), obj.get("columns")) {
+        (Some(c), None) => parse_csv(
+            c.as_str()
+                .ok_or_else(|| MeasurementError::field("csv", "must be a string of CSV text"))?,
+        )?,
+        (None, Some(c)) => parse_json_columns(c, "columns")?,
+        _ => {
+            return Err(MeasurementError::field(
+                "csv",
+                "give exactly one of `csv` (text) or `columns` (arrays)",
+            ))
+        }
+    };
+    let unc = match obj.get("uncertainty") {
+        None | Some(Value::Null) => None,
+        Some(u) => Some(
+            u.as_f64()
+                .ok_or_else(|| MeasurementError::field("uncertainty", "must be a number"))?,
+        ),
+    };
+    Measurement::new(name, cond, cols, unc)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn cond() -> Map<String, Value> {
+        normalise_conditions(
+            &json!({"test": "mtct", "n50": 20, "resolution": "coarse", "speed": 200}),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn csv_curve_with_uncertainty() {
+        let c = parse_csv("displacement_mm,force_n,force_sd_n\n0.5,10,1\n1.0,20,1\n1.5,25,1.5\n")
+            .unwrap();
+        assert_eq!(c.kind, MeasuredKind::Curve);
+        assert_eq!(c.y, vec![10.0, 20.0, 25.0]);
+        let m = Measurement::new("a", cond(), c, None).unwrap();
+        assert_eq!(m.uncertainty_source, UncertaintySource::Column);
+        let p = m.plan(&[], 0).unwrap();
+        assert!((p.displacement_mm - 1.53).abs() < 1e-9);
+        assert_eq!(p.speed_mm_s, 200.0);
+    }
+
+    #[test]
+    fn csv_errors_name_line_and_column() {
+        let e = parse_csv("displacement_mm,force_n\n0.5,10\n1.0,abc\n").unwrap_err();
+        assert_eq!((e.line, e.column), (Some(3), Some(2)));
+        assert!(e.to_string().starts_with("line 3, column 2:"), "{e}");
+        let e = parse_csv("displacement_mm,force_n\n0.5,10\n1.0\n").unwrap_err();
+        assert_eq!(e.line, Some(3));
+        let e = parse_csv("time_s,force_n\n0.5,10\n").unwrap_err();
+        assert_eq!((e.line, e.column), (Some(1), Some(1)));
+        let e = parse_csv("displacement_mm,force_n,colour\n").unwrap_err();
+        assert_eq!(e.column, Some(3));
+        let e = parse_csv("displacement_mm,force_n\n0.5,10\n0.4,12\n0.6,13\n").unwrap_err();
+        assert_eq!(e.line, Some(3), "{e}");
+    }
+
+    #[test]
+    fn table_and_conditions() {
+        let c = parse_csv("n50;initial_modulus_mpa\n10;60\n45;40\n").unwrap();
+        assert_eq!(c.kind, MeasuredKind::Table);
+        let m = Measurement::new(
+            "t",
+            normalise_conditions(&json!({"test": "mtct", "displacement_mm": 3})).unwrap(),
+            c,
+            Some(2.0),
+        )
+        .unwrap();
+        assert_eq!(m.plan(&[], 1).unwrap().n50, 45.0);
+        let e = normalise_conditions(&json!({"test": "mtct", "n50": -1})).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("conditions.n50"));
+        let e = normalise_conditions(&json!({"n50": 3})).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("conditions.test"));
+        let g = normalise_conditions(
+            &json!({"test": "tct", "geometry": {"interlayer_mm": 1.52}, "temperature": 30}),
+        )
+        .unwrap();
+        assert_eq!(g["interlayer_mm"], json!(1.52));
+        assert_eq!(g["temperature_c"], json!(30));
+    }
+
+    #[test]
+    fn scatter_estimate_recovers_noise() {
+        // smooth line plus alternating +-1: second differences are +-4, s^2 = 16/6
+        let y: Vec<f64> = (0..50)
+            .map(|k| 2.0 * k as f64 + if k % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        assert!((scatter_sd(&y).unwrap() - (16.0f64 / 6.0).sqrt()).abs() < 1e-9);
+    }
+}
