@@ -6,8 +6,8 @@
 //! - failure: the force (moving average over 1 % of the points) falls below 20 % of its peak
 //!   after the peak and stays there to the end; the failure strain is the first such point;
 //! - plateau: over the last 40 % of the strain range before failure, the least-squares line of
-//!   stress changes by less than 15 % of the mean stress, the moving average (a tenth of the
-//!   window) stays within 30 % of it, and the mean is at least half the smoothed peak; the
+//!   stress changes by less than 20 % of the mean stress, the moving average over a fifth of the
+//!   window spreads by less than 30 % of it, and the mean is at least half the smoothed peak; the
 //!   plateau stress is that mean. (DEM curves are noisy: single bond failures make spikes.)
 
 use crate::engine::result::{Curve, FailureMode, Metrics};
@@ -83,11 +83,11 @@ pub fn plateau(strain: &[f64], y: &[f64], end: usize) -> Option<f64> {
     }
     let slope = initial_modulus(xs, seg, f64::INFINITY);
     let change = slope * (xs[xs.len() - 1] - xs[0]);
-    let half = (seg.len() / 20).max(1);
+    let half = (seg.len() / 10).max(1);
     let sm = moving_average(seg, half);
     let (lo, hi) = sm.iter().fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
     let peak = moving_average(&y[..end], half).into_iter().fold(f64::MIN, f64::max);
-    if change.abs() < 0.15 * mean && hi - lo < 0.3 * mean && mean >= 0.5 * peak {
+    if change.abs() < 0.2 * mean && hi - lo < 0.3 * mean && mean >= 0.5 * peak {
         Some(mean)
     } else {
         None

@@ -281,7 +281,7 @@ pub struct JobSpec {
     /// Number of curve points returned. Default 400.
     #[serde(default)]
     pub curve_points: Option<usize>,
-    /// Number of specimen snapshots returned. Default 4.
+    /// Number of specimen snapshots returned. Default 6.
     #[serde(default)]
     pub snapshots: Option<usize>,
     /// PVB soft-bond parameters.
@@ -500,7 +500,7 @@ pub fn validate(spec: &JobSpec) -> Result<Plan, SpecError> {
     if !(10..=20_000).contains(&curve_points) {
         return Err(SpecError::new("curve_points", format!("must be in [10, 20000], got {curve_points}")));
     }
-    let snapshots = spec.snapshots.unwrap_or(4);
+    let snapshots = spec.snapshots.unwrap_or(6);
     if snapshots > 20 {
         return Err(SpecError::new("snapshots", format!("must be at most 20, got {snapshots}")));
     }
