@@ -740,32 +740,39 @@ impl World {
         let half_skin2 = 0.25 * self.skin * self.skin;
         let mut moved = false;
         let p = &mut self.p;
-        for k in 0..p.len() {
-            match p.kin[k] {
+        // every array cut to n once, so the loop indexes without per-access bounds checks
+        let n = p.len();
+        let (x, y, th) = (&mut p.x[..n], &mut p.y[..n], &mut p.th[..n]);
+        let (vx, vy, w) = (&mut p.vx[..n], &mut p.vy[..n], &mut p.w[..n]);
+        let (fx, fy, tq) = (&p.fx[..n], &p.fy[..n], &p.tq[..n]);
+        let (m, inertia, kin) = (&p.m[..n], &p.inertia[..n], &p.kin[..n]);
+        let (x_ref, y_ref) = (&self.x_ref[..n], &self.y_ref[..n]);
+        for k in 0..n {
+            match kin[k] {
                 DYNAMIC => {
-                    p.vx[k] += damped(p.fx[k], p.vx[k], alpha) / p.m[k] * dt;
-                    p.vy[k] += damped(p.fy[k], p.vy[k], alpha) / p.m[k] * dt;
-                    p.w[k] += damped(p.tq[k], p.w[k], alpha) / p.inertia[k] * dt;
-                    p.x[k] += p.vx[k] * dt;
-                    p.y[k] += p.vy[k] * dt;
-                    p.th[k] += p.w[k] * dt;
+                    vx[k] += damped(fx[k], vx[k], alpha) / m[k] * dt;
+                    vy[k] += damped(fy[k], vy[k], alpha) / m[k] * dt;
+                    w[k] += damped(tq[k], w[k], alpha) / inertia[k] * dt;
+                    x[k] += vx[k] * dt;
+                    y[k] += vy[k] * dt;
+                    th[k] += w[k] * dt;
                 }
                 PULLED => {
-                    pulled -= p.fx[k];
-                    p.vx[k] = v_grip;
-                    p.vy[k] = 0.0;
-                    p.w[k] = 0.0;
-                    p.x[k] += v_grip * dt;
+                    pulled -= fx[k];
+                    vx[k] = v_grip;
+                    vy[k] = 0.0;
+                    w[k] = 0.0;
+                    x[k] += v_grip * dt;
                 }
                 FIXED => {
-                    fixed += p.fx[k];
-                    p.vx[k] = 0.0;
-                    p.vy[k] = 0.0;
-                    p.w[k] = 0.0;
+                    fixed += fx[k];
+                    vx[k] = 0.0;
+                    vy[k] = 0.0;
+                    w[k] = 0.0;
                 }
                 _ => continue,
             }
-            let (ux, uy) = (p.x[k] - self.x_ref[k], p.y[k] - self.y_ref[k]);
+            let (ux, uy) = (x[k] - x_ref[k], y[k] - y_ref[k]);
             moved |= ux * ux + uy * uy > half_skin2;
         }
         for b in self.bodies.iter_mut() {
@@ -953,14 +960,11 @@ impl World {
 /// Cundall local damping of one degree of freedom: F (1 - alpha sign(F v)).
 #[inline(always)]
 fn damped(f: f64, v: f64, alpha: f64) -> f64 {
+    // branch-free (the sign of F v is unpredictable): alpha * sign is exactly alpha, -alpha or
+    // 0, so this is bit-identical to f (1 - alpha), f (1 + alpha) or f
     let s = f * v;
-    if s > 0.0 {
-        f * (1.0 - alpha)
-    } else if s < 0.0 {
-        f * (1.0 + alpha)
-    } else {
-        f
-    }
+    let sign = (i32::from(s > 0.0) - i32::from(s < 0.0)) as f64;
+    f * (1.0 - alpha * sign)
 }
 
 #[cfg(test)]
