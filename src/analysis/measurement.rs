@@ -556,9 +556,10 @@ impl Measurement {
     pub fn conditions_label(&self, row: Option<usize>) -> String {
         let mut parts = vec![];
         let get = |k: &str| {
-            self.conditions
-                .get(k)
-                .map(|v| v.to_string().trim_matches('"').to_string())
+            self.conditions.get(k).map(|v| match v.as_f64() {
+                Some(f) => fmt_num(f),
+                None => v.to_string().trim_matches('"').to_string(),
+            })
         };
         parts.push(get("test").unwrap_or_default());
         let n50 = if self.kind == MeasuredKind::Table && self.x_name == "n50" {
