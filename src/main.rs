@@ -1,6 +1,8 @@
 //! The `fraglam` command line: `serve` the job service, `run` one simulation, `sweep` a grid
 //! without the server. Thin: the work is in the library (`fraglam::service`, `fraglam::engine`).
 
+mod bench;
+
 use clap::{Parser, Subcommand};
 use fraglam::engine::{self, Recorder};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -62,6 +64,8 @@ enum Cmd {
         #[arg(long)]
         workers: Option<usize>,
     },
+    /// Benchmarks: strip race vs LAMMPS/YADE, paper runs, 20-case sweep, CI regression check.
+    Bench(bench::BenchArgs),
 }
 
 /// Progress bar on stderr.
@@ -78,6 +82,7 @@ impl Recorder for Bar {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.cmd {
+        Cmd::Bench(a) => bench::main(a),
         Cmd::Run { spec, out } => exit(run_cmd(&spec, out.as_deref())),
         Cmd::Serve {
             addr,

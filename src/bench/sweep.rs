@@ -1,0 +1,241 @@
+//! Paper-resolution runs through `engine::run` (the same call as the CLI and the service): one
+//! case, the paper's 20-case MTCT sweep (N50 10, 45, 80, 115, 150 x aligned/offset x
+//! calibrated/shared_nodes, to 50 mm) spread over cases with rayon, and the convergence check
+//! (the same case with half the time step and with half the mass-scaling factor; the relative
+//! change of initial modulus and plateau stress shows whether the quasi-static answer moved).
+
+use clap::Args;
+use fraglam::engine::{self, RunResult, Silent};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use std::time::Instant;
+
+/// N50 values of the paper's sweep.
+pub const N50S: [f64; 5] = [10.0, 45.0, 80.0, 115.0, 150.0];
+
+/// One finished engine run with its timing.
+#[derive(Debug, Clone)]
+pub struct CaseRun {
+    pub label: String,
+    pub spec: Value,
+    pub result: RunResult,
+    /// Wall time of `engine::run` (set-up + loop + summary), s.
+    pub wall_s: f64,
+}
+
+impl CaseRun {
+    pub fn particles(&self) -> usize {
+        self.result.diagnostics.particles
+    }
+
+    pub fn bonds(&self) -> u64 {
+        let b = &self.result.broken_bonds;
+        b.pvb_pvb_initial + b.glass_pvb_initial + b.glass_glass_initial
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.result.diagnostics.steps
+    }
+
+    /// Particle-steps per second of the stepping loop.
+    pub fn particle_steps_per_s(&self) -> f64 {
+        self.particles() as f64 * self.steps() as f64
+            / self.result.diagnostics.wall_time_s.max(1e-12)
+    }
+}
+
+/// Run one spec JSON silently.
+pub fn run_spec(label: &str, spec: Value) -> Result<CaseRun, String> {
+    let plan =
+        fraglam::spec::parse_spec(&spec).map_err(|e| format!("{label}: spec {spec}: {e}"))?;
+    let t = Instant::now();
+    let result = engine::run(&plan, &mut Silent).map_err(|e| format!("{label}: {e}"))?;
+    Ok(CaseRun {
+        label: label.to_string(),
+        spec,
+        result,
+        wall_s: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// Specs of the sweep: the paper's 20 cases, or 4 coarse ones to 10 mm in quick mode.
+pub fn sweep_specs(quick: bool) -> Vec<(String, Value)> {
+    let n50s: &[f64] = if quick { &[10.0, 80.0] } else { &N50S };
+    let mut out = Vec::new();
+    for &n50 in n50s {
+        for cracks in ["aligned", "offset"] {
+            for adhesion in ["calibrated", "shared_nodes"] {
+                if quick && adhesion == "shared_nodes" && cracks == "offset" {
+                    continue;
+                }
+                let spec = if quick {
+                    json!({"test": "mtct", "n50": n50, "cracks": cracks, "adhesion": adhesion, "resolution": "coarse", "displacement_mm": 10.0})
+                } else {
+                    json!({"test": "mtct", "n50": n50, "cracks": cracks, "adhesion": adhesion, "resolution": "paper", "displacement_mm": 50.0})
+                };
+                out.push((format!("N50={n50} {cracks} {adhesion}"), spec));
+            }
+        }
+    }
+    if quick {
+        out.truncate(4);
+    }
+    out
+}
+
+/// Outcome of a sweep.
+#[derive(Debug)]
+pub struct SweepRun {
+    pub cases: Vec<CaseRun>,
+    pub threads: usize,
+    pub wall_s: f64,
+}
+
+/// Run the sweep across cases on a rayon pool of `threads` threads.
+pub fn sweep(quick: bool, threads: usize) -> Result<SweepRun, String> {
+    let specs = sweep_specs(quick);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|e| format!("thread pool: {e}"))?;
+    let t = Instant::now();
+    let cases: Result<Vec<CaseRun>, String> = pool.install(|| {
+        specs
+            .into_par_iter()
+            .map(|(l, s)| run_spec(&l, s))
+            .collect()
+    });
+    Ok(SweepRun {
+        cases: cases?,
+        threads: threads.max(1),
+        wall_s: t.elapsed().as_secs_f64(),
+    })
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct ConvergenceArgs {
+    /// N50 of the MTCT case.
+    #[arg(long, default_value_t = 45.0)]
+    pub n50: f64,
+    #[arg(long, default_value = "aligned")]
+    pub cracks: String,
+    #[arg(long, default_value = "calibrated")]
+    pub adhesion: String,
+    #[arg(long, default_value = "paper")]
+    pub resolution: String,
+    #[arg(long, default_value_t = 50.0)]
+    pub displacement_mm: f64,
+    /// Threads (the three runs are independent).
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+}
+
+/// Relative change |b - a| / |a| of two metrics (None if either is missing).
+fn rel(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(a), Some(b)) if a.abs() > 0.0 => Some((b - a).abs() / a.abs()),
+        _ => None,
+    }
+}
+
+/// One row of the convergence check.
+#[derive(Debug)]
+pub struct ConvergenceRow {
+    pub label: String,
+    pub run: CaseRun,
+    pub modulus_change: Option<f64>,
+    pub plateau_change: Option<f64>,
+}
+
+/// Base case, half dt_safety, half mass_scale.
+pub fn convergence(a: &ConvergenceArgs) -> Result<Vec<ConvergenceRow>, String> {
+    let base = json!({"test": "mtct", "n50": a.n50, "cracks": a.cracks, "adhesion": a.adhesion,
+        "resolution": a.resolution, "displacement_mm": a.displacement_mm});
+    // defaults of the spec (src/spec/mod.rs): dt_safety 0.5, mass_scale 100
+    let plan = fraglam::spec::parse_spec(&base).map_err(|e| format!("convergence case: {e}"))?;
+    let mut half_dt = base.clone();
+    half_dt["dt_safety"] = json!(plan.dt_safety / 2.0);
+    let mut half_ms = base.clone();
+    half_ms["mass_scale"] = json!(plan.mass_scale / 2.0);
+    let specs = vec![
+        ("base".to_string(), base),
+        (
+            format!("dt_safety {} -> {}", plan.dt_safety, plan.dt_safety / 2.0),
+            half_dt,
+        ),
+        (
+            format!(
+                "mass_scale {} -> {}",
+                plan.mass_scale,
+                plan.mass_scale / 2.0
+            ),
+            half_ms,
+        ),
+    ];
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.max(1))
+        .build()
+        .map_err(|e| format!("thread pool: {e}"))?;
+    let runs: Result<Vec<CaseRun>, String> = pool.install(|| {
+        specs
+            .into_par_iter()
+            .map(|(l, s)| run_spec(&l, s))
+            .collect()
+    });
+    let runs = runs?;
+    let m0 = runs[0].result.metrics.clone();
+    Ok(runs
+        .into_iter()
+        .map(|r| {
+            let m = &r.result.metrics;
+            ConvergenceRow {
+                label: r.label.clone(),
+                modulus_change: rel(Some(m0.initial_modulus_mpa), Some(m.initial_modulus_mpa)),
+                plateau_change: rel(m0.plateau_stress_mpa, m.plateau_stress_mpa),
+                run: r,
+            }
+        })
+        .collect())
+}
+
+pub fn print_convergence(rows: &[ConvergenceRow]) {
+    let pct = |v: Option<f64>| {
+        v.map(|v| format!("{:.2} %", 100.0 * v))
+            .unwrap_or_else(|| "-".into())
+    };
+    println!("\nconvergence check ({}):", rows[0].run.spec);
+    println!("| run | steps | wall s | initial modulus MPa | change | plateau MPa | change | KE/SE max |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    for r in rows {
+        let m = &r.run.result.metrics;
+        println!(
+            "| {} | {} | {:.1} | {:.3} | {} | {} | {} | {:.3} |",
+            r.label,
+            r.run.steps(),
+            r.run.wall_s,
+            m.initial_modulus_mpa,
+            pct(r.modulus_change),
+            m.plateau_stress_mpa
+                .map(|v| format!("{v:.3}"))
+                .unwrap_or_else(|| "-".into()),
+            pct(r.plateau_change),
+            r.run.result.diagnostics.kinetic_to_strain_energy_max
+        );
+    }
+    let worst = rows
+        .iter()
+        .flat_map(|r| [r.modulus_change, r.plateau_change])
+        .flatten()
+        .fold(0.0, f64::max);
+    println!(
+        "largest relative change: {:.2} % ({} the 3 % target)",
+        100.0 * worst,
+        if worst <= 0.03 { "within" } else { "OUTSIDE" }
+    );
+}
+
+pub fn convergence_cmd(a: &ConvergenceArgs) -> Result<(), String> {
+    let rows = convergence(a)?;
+    print_convergence(&rows);
+    Ok(())
+}
