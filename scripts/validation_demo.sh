@@ -19,7 +19,7 @@ NOISE=${NOISE:-0.03}
 if [ -z "${FRAGLAM_URL:-}" ]; then
   cargo build --release -q
   TMP=$(mktemp -d)
-  ./target/release/fraglam serve --addr 127.0.0.1:0 --db "$TMP/demo.db" --workers 1 >"$TMP/serve.log" 2>&1 &
+  "${CARGO_TARGET_DIR:-target}/release/fraglam" serve --addr 127.0.0.1:0 --db "$TMP/demo.db" --workers 1 >"$TMP/serve.log" 2>&1 &
   SERVER=$!
   trap 'kill $SERVER 2>/dev/null || true' EXIT
   for _ in $(seq 100); do
@@ -85,4 +85,4 @@ if [ "$CID2" != "None" ]; then wait_job "/api/comparisons/$CID2" >/dev/null; els
 
 # 5. the error version by version
 curl -sf "$U/api/studies/$SID" | jget '"\n".join("version %d (%s): error %.2f %% (noise %.2f %%), reduced chi2 %.2f" % (x["version"], x["model_name"], 100*x["error"], 100*x["noise_level"], x["reduced_chi2"]) for x in v["versions"] if x["error"] is not None)'
-echo "study view: $U/#validation (study $SID)"
+echo "study view: $U/#validation&study=$SID"

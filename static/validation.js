@@ -3,6 +3,7 @@
 // measurements, the residuals, what the last comparison says fails, and the diagnoses (ranked
 // effects; "add" enables one as a new version). Data: GET /api/studies, GET /api/studies/{id},
 // POST /api/diagnoses, POST /api/studies/{id}/versions. Plots are the vendored uPlot.
+// Deep link: index.html#validation&study=<id>.
 (function () {
   'use strict';
   const root = document.getElementById('validation');
@@ -33,6 +34,12 @@
 
   const pct = (v) => (v === null || v === undefined ? '–' : (100 * v).toFixed(2) + ' %');
 
+  // layout of this view only (the page's style.css stays the page helper's)
+  const css = document.createElement('style');
+  css.textContent = '#validation .v-row{display:flex;flex-wrap:wrap;gap:16px;align-items:flex-start;margin:12px 0}' +
+    '#validation .v-table{border-collapse:collapse;font-size:12px}#validation .v-table td,#validation .v-table th{padding:2px 8px;border-bottom:1px solid #ddd;text-align:left}' +
+    '#validation .v-diag-box{margin:8px 0;padding:8px;border:1px solid #ddd;border-radius:6px}#validation .v-bar{display:flex;gap:8px;align-items:center}';
+  document.head.append(css);
   root.innerHTML = '';
   const bar = el('div', { class: 'v-bar' });
   const pick = el('select', { id: 'v-study', 'aria-label': 'study' });
@@ -210,5 +217,12 @@
   };
   const tab = document.getElementById('tab-validation');
   if (tab) tab.addEventListener('click', loadList);
+  // deep link: #validation&study=<id> opens the tab on that study
+  const deep = location.hash.match(/study=(\d+)/);
+  if (deep) {
+    current = deep[1];
+    if (tab) tab.click();
+    refresh();
+  }
   loadList();
 })();

@@ -639,6 +639,102 @@ pub fn diagnose(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::measurement::{normalise_conditions, Columns, MeasuredKind};
+    use crate::engine::result::{Curve, RunResult};
+    use crate::spec::Plan;
+    use serde_json::json;
+
+    /// A stand-in for the engine: force = k x with k falling linearly with the edge_debond
+    /// length and with N50; every other effect is ignored (so the diagnosis must call them
+    /// insensitive). Fast and exact, so it checks the fitting machinery alone.
+    fn fake(plan: &Plan) -> Result<RunResult, String> {
+        let d = plan
+            .effects
+            .iter()
+            .find(|e| e.name == "edge_debond")
+            .map(|e| e.get("length_mm"))
+            .unwrap_or(0.0);
+        let k = 50.0 * (1.0 - 0.04 * d) / plan.n50.sqrt();
+        let x: Vec<f64> = (0..=100)
+            .map(|i| i as f64 * plan.displacement_mm / 100.0)
+            .collect();
+        let f: Vec<f64> = x.iter().map(|v| k * v).collect();
+        let curve = Curve {
+            strain: x.iter().map(|v| v / 125.0).collect(),
+            stress_mpa: f.clone(),
+            displacement_mm: x,
+            force_n: f,
+        };
+        let metrics = crate::analysis::metrics::compute(&curve, 0.01, false);
+        let mut r: RunResult = serde_json::from_value(json!({"engine_version": "fake", "test": "mtct", "curve": curve, "metrics": metrics,
+            "broken_bonds": {"pvb_pvb_tension": 0, "pvb_pvb_shear": 0, "glass_pvb_tension": 0, "glass_pvb_shear": 0, "glass_glass": 0,
+            "removed_by_effects": 0, "pvb_pvb_initial": 0, "glass_pvb_initial": 0, "glass_glass_initial": 0},
+            "debonded_length_mm": 0.0, "diagnostics": {"steps": 0, "dt_s": 0.0, "dt_critical_s": 0.0, "mass_scale": 1.0, "particles": 0,
+            "rigid_bodies": 0, "kinetic_to_strain_energy_max": 0.0, "kinetic_to_strain_energy_mean": 0.0, "grip_force_imbalance": 0.0,
+            "wall_time_s": 0.0, "setup_time_s": 0.0, "pvb_coordination": 0.0, "pvb_porosity": 0.0, "stop_reason": "displacement_limit"},
+            "snapshots": []}))
+        .map_err(|e| e.to_string())?;
+        r.test = "mtct".into();
+        Ok(r)
+    }
+
+    fn data(hidden_mm: f64) -> Vec<Measurement> {
+        [10.0, 40.0]
+            .iter()
+            .map(|&n50| {
+                let k = 50.0 * (1.0 - 0.04 * hidden_mm) / f64::sqrt(n50);
+                let x: Vec<f64> = (1..=20).map(|i| i as f64 * 0.2).collect();
+                // deterministic +-0.5 sd "noise"
+                let y: Vec<f64> = x
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| k * v + if i % 2 == 0 { 0.05 } else { -0.05 })
+                    .collect();
+                let cols = Columns {
+                    kind: MeasuredKind::Curve,
+                    x_name: "displacement_mm".into(),
+                    y_name: "force_n".into(),
+                    x,
+                    y,
+                    sd: Some(vec![0.1; 20]),
+                };
+                let c = normalise_conditions(
+                    &json!({"test": "mtct", "n50": n50, "displacement_mm": 4}),
+                )
+                .unwrap();
+                Measurement::new("m", c, cols, None).unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn recovers_a_hidden_parameter_and_finds_nothing_in_clean_data() {
+        let opts = DiagnoseOptions {
+            grid_points: Some(5),
+            refine_iterations: Some(20),
+            ..Default::default()
+        };
+        let d = diagnose(&[], &data(3.0), &opts, &fake, &|_, _| {}).unwrap();
+        let top = &d.candidates[0];
+        assert_eq!(top.effect, "edge_debond");
+        assert!(top.significant && d.best.as_deref() == Some("edge_debond"));
+        assert!(
+            (top.fitted[0].value - 3.0).abs() < 0.01,
+            "{}",
+            top.fitted[0].value
+        );
+        assert!(top.reduced_chi2 < 0.5, "{}", top.reduced_chi2);
+        assert!(d
+            .candidates
+            .iter()
+            .filter(|c| c.effect != "edge_debond")
+            .all(|c| !c.sensitive && !c.significant));
+        let clean = diagnose(&[], &data(0.0), &opts, &fake, &|_, _| {}).unwrap();
+        assert!(clean.best.is_none(), "{}", clean.verdict);
+        assert!(clean
+            .verdict
+            .starts_with("no effect explains this better than noise"));
+    }
 
     #[test]
     fn log_axis_for_wide_positive_ranges() {
