@@ -91,7 +91,7 @@ fn calibrated_adhesion_delaminates_with_a_plateau() {
 /// than PVB). Low mass scaling, because bonded glass disks carry the scaled mass.
 #[test]
 fn rigid_and_bonded_glass_agree() {
-    let base = json!({"test": "mtct", "resolution": "coarse", "n50": 10, "cracks": "offset", "displacement_mm": 0.6, "mass_scale": 10, "snapshots": 0});
+    let base = json!({"test": "mtct", "resolution": "coarse", "n50": 10, "cracks": "offset", "displacement_mm": 1.25, "mass_scale": 10, "snapshots": 0});
     let mut bonded = base.clone();
     bonded["glass_model"] = json!("bonded");
     let (r, b) = (sim(base), sim(bonded));

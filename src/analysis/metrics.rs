@@ -5,10 +5,11 @@
 //! - peak: largest stress, with its strain and force;
 //! - failure: the force (moving average over 1 % of the points) falls below 20 % of its peak
 //!   after the peak and stays there to the end; the failure strain is the first such point;
-//! - plateau: over the last 40 % of the strain range before failure, the least-squares line of
-//!   stress changes by less than 20 % of the mean stress, the moving average over a fifth of the
-//!   window spreads by less than 30 % of it, and the mean is at least half the smoothed peak; the
-//!   plateau stress is that mean. (DEM curves are noisy: single bond failures make spikes.)
+//! - plateau: over the last half of the strain range before failure, the least-squares line of
+//!   stress changes by less than 20 % of the median, the interquartile range is below 25 % of
+//!   the median, and the median is at least half the smoothed peak; the plateau stress is that
+//!   median. (DEM curves are noisy: single bond failures make brief dips, which the median and
+//!   the interquartile range ignore.)
 
 use crate::engine::result::{Curve, FailureMode, Metrics};
 
@@ -65,30 +66,28 @@ pub fn failure_index(force: &[f64]) -> Option<usize> {
     first
 }
 
-/// Plateau of `y` over the last 40 % of the strain range ending at `end` (exclusive).
+/// Plateau of `y` over the last half of the strain range ending at `end` (exclusive).
 pub fn plateau(strain: &[f64], y: &[f64], end: usize) -> Option<f64> {
     if end < 10 {
         return None;
     }
     let e_end = strain[end - 1];
-    let start = strain[..end].iter().position(|&e| e >= 0.6 * e_end)?;
+    let start = strain[..end].iter().position(|&e| e >= 0.5 * e_end)?;
     let (xs, seg) = (&strain[start..end], &y[start..end]);
     if seg.len() < 10 {
         return None;
     }
-    let n = seg.len() as f64;
-    let mean = seg.iter().sum::<f64>() / n;
-    if mean <= 0.0 {
+    let mut sorted = seg.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let q = |f: f64| sorted[((sorted.len() - 1) as f64 * f).round() as usize];
+    let (median, iqr) = (q(0.5), q(0.75) - q(0.25));
+    if median <= 0.0 {
         return None;
     }
-    let slope = initial_modulus(xs, seg, f64::INFINITY);
-    let change = slope * (xs[xs.len() - 1] - xs[0]);
-    let half = (seg.len() / 10).max(1);
-    let sm = moving_average(seg, half);
-    let (lo, hi) = sm.iter().fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
-    let peak = moving_average(&y[..end], half).into_iter().fold(f64::MIN, f64::max);
-    if change.abs() < 0.2 * mean && hi - lo < 0.3 * mean && mean >= 0.5 * peak {
-        Some(mean)
+    let change = initial_modulus(xs, seg, f64::INFINITY) * (xs[xs.len() - 1] - xs[0]);
+    let peak = moving_average(&y[..end], (end / 50).max(1)).into_iter().fold(f64::MIN, f64::max);
+    if change.abs() < 0.2 * median && iqr < 0.25 * median && median >= 0.5 * peak {
+        Some(median)
     } else {
         None
     }
@@ -143,6 +142,12 @@ mod tests {
         let c = Curve { displacement_mm: strain.iter().map(|e| e * 125.0).collect(), force_n: force, strain: strain.clone(), stress_mpa: stress };
         let m = compute(&c, 0.01, true);
         assert!((m.plateau_stress_mpa.unwrap() - 5.0).abs() < 1e-9);
+        // brief deep dips do not hide a plateau
+        let mut dips = c.stress_mpa.clone();
+        for k in (220..400).step_by(37) {
+            dips[k] = 1.0;
+        }
+        assert!((plateau(&strain, &dips, 400).unwrap() - 5.0).abs() < 1e-9);
         assert_eq!(m.failure_mode, FailureMode::Delamination);
         // a brittle drop to zero at strain 0.2 is a tear
         let mut c2 = c.clone();

@@ -504,13 +504,30 @@ impl World {
     }
 
     /// Start the loading in steady motion instead of from rest (as the strip benchmark and usual
-    /// quasi-static DEM practice): free rigid fragments move at the affine velocity
-    /// `speed * x_centre / length`, free particles at the mean velocity of the fragments that
-    /// cover their abscissa (one per sheet), or `speed * x / length` where no fragment does.
-    /// Pulled grips move at `speed`, fixed grips stay. This removes the start-up stress wave
+    /// quasi-static DEM practice). Each glass fragment moves as a whole at the affine velocity of
+    /// its centre, `speed * x_centre / length` (clamped fragment 0, pulled fragment `speed`);
+    /// free PVB particles take the mean velocity of the fragments of both sheets at their
+    /// abscissa, or `speed * x / length` without glass. This removes the start-up stress wave
     /// whose amplitude grows with speed and mass scaling.
     pub fn affine_start(&mut self, speed: f64) {
         let len = self.length.max(1e-12);
+        let frag_v = |sheet: u8, x: f64| -> Option<f64> {
+            let mut cuts: Vec<f64> = self.cracks.iter().filter(|c| c.0 == sheet).map(|c| c.1).collect();
+            if cuts.is_empty() {
+                return None;
+            }
+            cuts.sort_by(f64::total_cmp);
+            let k = cuts.iter().filter(|&&c| c <= x).count();
+            let a = if k == 0 { 0.0 } else { cuts[k - 1] };
+            let b = if k == cuts.len() { len } else { cuts[k] };
+            Some(if k == 0 {
+                0.0
+            } else if k == cuts.len() {
+                speed
+            } else {
+                speed * 0.5 * (a + b) / len
+            })
+        };
         for b in self.bodies.iter_mut() {
             b.vx = match b.kin {
                 DYNAMIC => speed * b.x / len,
@@ -518,20 +535,22 @@ impl World {
                 _ => 0.0,
             };
         }
-        for k in 0..self.p.len() {
+        let mut vx = self.p.vx.clone();
+        for (k, v) in vx.iter_mut().enumerate() {
             if self.p.kin[k] != DYNAMIC {
                 continue;
             }
             let x = self.p.x[k];
-            let (mut sum, mut n) = (0.0, 0);
-            for b in &self.bodies {
-                if (x - b.x).abs() <= b.half[0] {
-                    sum += b.vx;
-                    n += 1;
+            *v = if self.p.mat[k] == GLASS && self.p.sheet[k] != NO_SHEET {
+                frag_v(self.p.sheet[k], x).unwrap_or(speed * x / len)
+            } else {
+                match (frag_v(0, x), frag_v(1, x)) {
+                    (Some(a), Some(b)) => 0.5 * (a + b),
+                    _ => speed * x / len,
                 }
-            }
-            self.p.vx[k] = if n > 0 { sum / n as f64 } else { speed * x / len };
+            };
         }
+        self.p.vx = vx;
         // members follow their bodies
         for b in &self.bodies {
             for &m in &b.members {
