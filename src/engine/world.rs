@@ -992,7 +992,8 @@ mod tests {
 
     #[test]
     fn local_damping_opposes_motion_only() {
-        assert_eq!(damped(1.0, 1.0, 0.7), 1.0 * 0.3);
+        // F (1 - alpha) in f64: 1 - 0.7 is 0.30000000000000004, not the literal 0.3
+        assert_eq!(damped(1.0, 1.0, 0.7), 1.0 - 0.7);
         assert_eq!(damped(1.0, -1.0, 0.7), 1.7);
         assert_eq!(damped(1.0, 0.0, 0.7), 1.0);
         assert_eq!(damped(-2.0, 1.0, 0.5), -3.0);
