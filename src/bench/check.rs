@@ -2,6 +2,11 @@
 //! run (its own 2 000-step problem: same lattice, pull rate scaled so it still breaks at mid-run),
 //! takes the best of a few repeats (machines are noisy), and fails if the throughput is below
 //! half the figure recorded in the baseline file. `--record` writes that file instead.
+//!
+//! Throughput is per on-CPU second of the stepping thread (Linux schedstat) where available,
+//! else per wall second: on a shared CI box the wall clock also counts the time the thread
+//! waited for a core (we saw 5.3 s wall for 0.6 s on-CPU under load), which is not a
+//! regression of the code.
 
 use super::strip as bstrip;
 use clap::Args;
@@ -33,6 +38,21 @@ pub struct Baseline {
     pub command: String,
     pub date: String,
     pub engine: String,
+    /// What the figure is per: "on-cpu" or "wall".
+    #[serde(default = "wall")]
+    pub clock: String,
+}
+
+fn wall() -> String {
+    "wall".into()
+}
+
+/// Throughput of a run on the chosen clock.
+fn throughput(r: &bstrip::StripRun) -> (f64, &'static str) {
+    match r.cpu_particle_steps_per_s() {
+        Some(v) => (v, "on-cpu"),
+        None => (r.particle_steps_per_s(), "wall"),
+    }
 }
 
 pub const N_TARGET: usize = 8000;
@@ -41,12 +61,9 @@ pub const STEPS: u64 = 2000;
 pub fn check(a: &CheckArgs) -> Result<(), String> {
     let best = (0..a.repeats.max(1))
         .map(|_| bstrip::run(N_TARGET, STEPS, StripVariant::Spring))
-        .max_by(|x, y| {
-            x.particle_steps_per_s()
-                .total_cmp(&y.particle_steps_per_s())
-        })
+        .max_by(|x, y| throughput(x).0.total_cmp(&throughput(y).0))
         .ok_or("no run")?;
-    let got = best.particle_steps_per_s();
+    let (got, clock) = throughput(&best);
     println!("{}", bstrip::summary_line(&best));
     if a.record {
         let b = Baseline {
@@ -61,6 +78,7 @@ pub fn check(a: &CheckArgs) -> Result<(), String> {
             ),
             date: super::now_utc(),
             engine: fraglam::engine::ENGINE_VERSION.into(),
+            clock: clock.into(),
         };
         if let Some(dir) = a.baseline.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)
@@ -70,7 +88,7 @@ pub fn check(a: &CheckArgs) -> Result<(), String> {
         std::fs::write(&a.baseline, text)
             .map_err(|e| format!("cannot write {}: {e}", a.baseline.display()))?;
         println!(
-            "recorded {:.2} M particle-steps/s in {}",
+            "recorded {:.2} M particle-steps/s ({clock}) in {}",
             got / 1e6,
             a.baseline.display()
         );
@@ -90,6 +108,13 @@ pub fn check(a: &CheckArgs) -> Result<(), String> {
             a.baseline.display(),
             b.n_target,
             b.steps
+        ));
+    }
+    if b.clock != clock {
+        return Err(format!(
+            "{}: baseline is per {} second, this machine measures per {clock} second; re-record it",
+            a.baseline.display(),
+            b.clock
         ));
     }
     println!("{}", compare(got, &b)?);
@@ -132,6 +157,7 @@ mod tests {
             command: "c".into(),
             date: "d".into(),
             engine: "e".into(),
+            clock: "on-cpu".into(),
         }
     }
 

@@ -76,6 +76,13 @@ impl StripRun {
         self.setup.particles as f64 * self.steps as f64 / self.step_s()
     }
 
+    /// Particle-steps per on-CPU second of the loop (None where schedstat is unavailable).
+    pub fn cpu_particle_steps_per_s(&self) -> Option<f64> {
+        self.cpu_s
+            .filter(|&c| c > 0.0)
+            .map(|c| self.setup.particles as f64 * self.steps as f64 / c)
+    }
+
     /// Row with the largest pulled-grip force.
     pub fn peak(&self) -> Row {
         self.rows.iter().copied().fold(

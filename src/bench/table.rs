@@ -48,10 +48,13 @@ fn strip_line(r: &StripRun) -> Line {
         particle_steps_per_s: r.particle_steps_per_s(),
         threads: 1,
         note: format!(
-            "peak {:.3} N at strain {:.5}{peer}; {} list rebuilds",
+            "peak {:.3} N at strain {:.5}{peer}; {} list rebuilds; on-CPU {}",
             pk.force_n,
             r.peak_strain(),
-            r.rebuilds
+            r.rebuilds,
+            r.cpu_particle_steps_per_s()
+                .map(|v| format!("{:.2} M/s", v / 1e6))
+                .unwrap_or_else(|| "-".into())
         ),
     }
 }
@@ -192,10 +195,14 @@ pub fn all(a: &AllArgs) -> Result<(), String> {
             loop_s,
             particle_steps_per_s: psteps / s.wall_s.max(1e-12),
             threads: s.threads,
-            note: format!(
-                "target <= 60 s wall on 2 cores: {}",
-                if s.wall_s <= 60.0 { "met" } else { "NOT met" }
-            ),
+            note: if a.quick {
+                "quick mode: not the paper sweep, no target".to_string()
+            } else {
+                format!(
+                    "target <= 60 s wall on 2 cores: {}",
+                    if s.wall_s <= 60.0 { "met" } else { "NOT met" }
+                )
+            },
         });
     }
     println!("\n# fraglam bench — {} — {started}", super::machine());
