@@ -65,7 +65,7 @@
     plots = [];
   }
 
-  function plot(parent, title, xLabel, yLabel, data, series, height) {
+  function plot(parent, title, xLabel, yLabel, data, series, height, xIncrs) {
     const cell = el('div', { class: 'v-plot' });
     parent.append(cell);
     const u = new uPlot(
@@ -74,7 +74,7 @@
         width: Math.max(320, Math.min(560, parent.clientWidth || 520)),
         height: height || 240,
         scales: { x: { time: false } },
-        axes: [{ label: xLabel, size: 40 }, { label: yLabel, size: 60 }],
+        axes: [Object.assign({ label: xLabel, size: 40 }, xIncrs ? { incrs: xIncrs } : {}), { label: yLabel, size: 60 }],
         series: [{ label: xLabel }].concat(series),
         legend: { live: false },
       },
@@ -99,7 +99,7 @@
         [
           { label: 'model error', stroke: '#1f77b4', width: 2, points: { show: true, size: 8 } },
           { label: 'noise level', stroke: '#999', dash: [4, 4], width: 1, points: { show: false } },
-        ], 220);
+        ], 220, [1]);
     }
     const table = el('table', { class: 'v-table' });
     table.append(el('tr', {}));
@@ -171,14 +171,15 @@
         t.append(h);
         d.ranking.forEach((c) => {
           const tr = el('tr', {});
-          const fitted = (c.fitted || []).map((f) => `${f.name} = ${f.value.toPrecision(4)} ${f.unit}`).join(', ');
+          const fitted = (c.fitted || []).map((f) => `${f.name} = ${f.value.toPrecision(4)}${f.unit === '1' ? '' : ' ' + f.unit}`).join(', ');
           tr.append(el('td', {}, c.rank), el('td', {}, c.effect), el('td', {}, fitted), el('td', {}, pct(c.error_left)),
             el('td', {}, pct(c.share_of_misfit)), el('td', {}, Number.isFinite(c.delta_bic) ? c.delta_bic.toFixed(1) : '–'), el('td', {}, c.significant ? 'yes' : 'no'));
           t.append(tr);
         });
         box.append(t);
       }
-      if (d.best) {
+      const added = versions.some((v) => (v.model_name || '').includes(' + ' + d.best + ' ('));
+      if (d.best && !added) {
         const add = el('button', { type: 'button' }, `Add ${d.best} as a new version`);
         add.onclick = async () => {
           try {
