@@ -123,7 +123,7 @@ pub fn check(a: &CheckArgs) -> Result<(), String> {
 
 /// The verdict: an error below half the recorded throughput, else the "ok" line.
 pub fn compare(got: f64, b: &Baseline) -> Result<String, String> {
-    if !(got >= 0.5 * b.particle_steps_per_s) {
+    if got.is_nan() || got < 0.5 * b.particle_steps_per_s {
         return Err(format!(
             "strip throughput regression: {:.2} M particle-steps/s is below half the baseline {:.2} M (recorded {} on {}); \
              if the machine is slower, re-record with `fraglam bench check --record`",
