@@ -400,7 +400,15 @@ pub const MAX_PARTICLES: f64 = 400_000.0;
 
 /// Parse a JSON value into a validated plan.
 pub fn parse_spec(value: &serde_json::Value) -> Result<Plan, SpecError> {
-    let spec: JobSpec = serde_json::from_value(value.clone()).map_err(serde_error)?;
+    let spec: JobSpec = serde_path_to_error::deserialize(value.clone()).map_err(|e| {
+        let path = e.path().to_string();
+        let mut err = serde_error(e.into_inner());
+        // the path names the field for type errors too ("n50": "x", "pvb.soft_mode": "c")
+        if path != "." && !path.is_empty() {
+            err.field = if err.field.is_empty() || path.ends_with(&err.field) { path } else { format!("{path}.{}", err.field) };
+        }
+        err
+    })?;
     validate(&spec)
 }
 
@@ -629,6 +637,13 @@ mod tests {
         assert_eq!(e.field, "bogus");
         let e = parse_spec(&json!({"test": "nope"})).unwrap_err();
         assert!(e.message.contains("unknown variant"), "{}", e.message);
+        assert_eq!(e.field, "test");
+        let e = parse_spec(&json!({"test": "mtct", "n50": "many"})).unwrap_err();
+        assert_eq!(e.field, "n50");
+        let e = parse_spec(&json!({"test": "mtct", "pvb": {"soft_mode": "c"}})).unwrap_err();
+        assert_eq!(e.field, "pvb.soft_mode");
+        let e = parse_spec(&json!({"test": "mtct", "pvb": {"bogus": 1}})).unwrap_err();
+        assert_eq!(e.field, "pvb.bogus");
         let e = parse_spec(&json!({"test": "tct", "pvb": {"emod_mpa": -1}})).unwrap_err();
         assert_eq!(e.field, "pvb.emod_mpa");
         let e = parse_spec(&json!({"test": "tct", "length_mm": 1900, "width_mm": 40, "interlayer_mm": 40})).unwrap_err();
