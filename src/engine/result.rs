@@ -74,7 +74,7 @@ pub struct Diagnostics {
     pub mass_scale: f64,
     pub particles: usize,
     pub rigid_bodies: usize,
-    /// Largest kinetic / strain energy ratio after the loading ramp (quasi-static if << 1).
+    /// Largest kinetic / strain energy ratio before failure (quasi-static if << 1).
     pub kinetic_to_strain_energy_max: f64,
     /// Mean of the same ratio over the run.
     pub kinetic_to_strain_energy_mean: f64,

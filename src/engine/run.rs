@@ -39,14 +39,12 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
     };
     w.prepare(dt);
     let run_steps = (plan.displacement_mm / plan.speed_mm_s / dt).ceil() as u64;
-    // start in steady (affine) motion: no ramp, no start-up shock
-    let ramp = 0;
     let est = run_steps;
     if est > MAX_STEPS {
         return Err(EngineError::TooManySteps { steps: est, limit: MAX_STEPS });
     }
     w.grips.speed = plan.speed_mm_s;
-    w.grips.ramp_steps = ramp;
+    // start in steady (affine) motion: no speed ramp, no start-up shock
     w.affine_start(plan.speed_mm_s);
     let glass_with_adhesion = adhesion_particles(&w);
     let initial = initial_counts(&w);
@@ -56,7 +54,7 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
     let every = (est / raw_points as u64).max(1);
     let mut raw = Curve::default();
     let (mut acc_f, mut acc_fixed, mut acc_n) = (0.0, 0.0, 0u64);
-    // kinetic / strain energy ratio per record (NaN during the ramp), summarised before failure
+    // kinetic / strain energy ratio per record, summarised before failure
     let mut ratios: Vec<f64> = Vec::with_capacity(raw_points + 1);
     let (mut imb_sum, mut imb_n) = (0.0, 0u64);
     let mut snapshots = Vec::new();
@@ -96,11 +94,9 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
             raw.strain.push(measure.strain(d));
             raw.stress_mpa.push(measure.stress(&w, f));
             let se = w.strain_energy();
-            ratios.push(if w.steps > w.grips.ramp_steps && se > 0.0 { w.kinetic_energy() / se } else { f64::NAN });
-            if w.steps > w.grips.ramp_steps {
-                imb_sum += (f - ff).abs();
-                imb_n += 1;
-            }
+            ratios.push(if se > 0.0 { w.kinetic_energy() / se } else { f64::NAN });
+            imb_sum += (f - ff).abs();
+            imb_n += 1;
             recent.push_back(f);
             if recent.len() > window {
                 recent.pop_front();

@@ -200,8 +200,6 @@ pub struct ContactModel {
 pub struct Grips {
     /// Target grip speed, mm/s.
     pub speed: f64,
-    /// Steps over which the speed ramps up linearly from 0.
-    pub ramp_steps: u64,
     /// Grip displacement so far, mm.
     pub displacement: f64,
     /// Force on the pulled grip, N (reaction: - sum of fx on pulled particles/bodies).
@@ -345,7 +343,7 @@ impl World {
         self.adj_start = deg;
         let rmin = self.p.r.iter().cloned().fold(f64::MAX, f64::min);
         if rmin.is_finite() {
-            self.skin = 0.5 * rmin;
+            self.skin = 1.0 * rmin;
         }
         self.rebuild_neighbours();
     }
@@ -559,17 +557,6 @@ impl World {
         }
     }
 
-    /// Current grip speed, mm/s (linear ramp over `ramp_steps`).
-    #[inline]
-    pub fn grip_speed(&self) -> f64 {
-        let g = &self.grips;
-        if self.steps < g.ramp_steps {
-            g.speed * (self.steps + 1) as f64 / g.ramp_steps as f64
-        } else {
-            g.speed
-        }
-    }
-
     /// Zero and recompute all bond and contact forces at the current positions and half-step
     /// velocities (phase 1 of `step`; public so tests can check the laws through the geometry).
     pub fn compute_forces(&mut self) {
@@ -736,7 +723,7 @@ impl World {
     fn integrate(&mut self) {
         let dt = self.dt;
         let alpha = self.damping;
-        let v_grip = self.grip_speed();
+        let v_grip = self.grips.speed;
         let (mut pulled, mut fixed) = (0.0, 0.0);
         // rigid bodies gather their members' forces
         for b in self.bodies.iter_mut() {

@@ -122,7 +122,6 @@ pub fn build(n_target: usize, steps: u64, variant: StripVariant) -> (World, Stri
     w.damping = 0.0;
     w.cm.strip_kn = Some(KN_N_MM);
     w.grips.speed = v;
-    w.grips.ramp_steps = 0;
     let bonds = w.bonds.len();
     w.finalize();
     w.prepare(DT_S);
