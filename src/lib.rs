@@ -9,7 +9,6 @@
 // the OpenAPI document is one large json! literal
 #![recursion_limit = "512"]
 
-
 pub mod analysis;
 pub mod engine;
 pub mod service;

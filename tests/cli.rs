@@ -8,14 +8,25 @@ fn run(spec: &str) -> (i32, String, String) {
     let path = dir.path().join("spec.json");
     std::fs::write(&path, spec).unwrap();
     let out_path = dir.path().join("out.json");
-    let o = Command::new(env!("CARGO_BIN_EXE_fraglam")).arg("run").arg(&path).arg("--out").arg(&out_path).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_fraglam"))
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out_path)
+        .output()
+        .unwrap();
     let result = std::fs::read_to_string(&out_path).unwrap_or_default();
-    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stderr).to_string(), result)
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+        result,
+    )
 }
 
 #[test]
 fn a_good_spec_writes_a_result() {
-    let (code, err, out) = run(r#"{"test": "mtct", "resolution": "coarse", "displacement_mm": 0.5, "snapshots": 2}"#);
+    let (code, err, out) =
+        run(r#"{"test": "mtct", "resolution": "coarse", "displacement_mm": 0.5, "snapshots": 2}"#);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(v["curve"]["force_n"].as_array().unwrap().len() > 10);
@@ -29,16 +40,28 @@ fn bad_input_gets_a_clear_error_and_a_non_zero_exit() {
         (r#"{"test": "mtct", "n50": -45}"#, "n50"),
         (r#"{"test": "mtct", "n50": NaN}"#, "malformed JSON"),
         (r#"{"test": "mtct", "frobnicate": 1}"#, "frobnicate"),
-        (r#"{"test": "tct", "resolution": "coarse", "dt_s": 0.01}"#, "unstable time step"),
-        (r#"{"test": "tct", "length_mm": 2000, "interlayer_mm": 40}"#, "particles"),
+        (
+            r#"{"test": "tct", "resolution": "coarse", "dt_s": 0.01}"#,
+            "unstable time step",
+        ),
+        (
+            r#"{"test": "tct", "length_mm": 2000, "interlayer_mm": 40}"#,
+            "particles",
+        ),
     ];
     for (spec, needle) in cases {
         let (code, err, _) = run(spec);
         assert_ne!(code, 0, "{spec} should fail");
-        assert!(err.contains(needle), "{spec}: message `{err}` should mention `{needle}`");
+        assert!(
+            err.contains(needle),
+            "{spec}: message `{err}` should mention `{needle}`"
+        );
         assert!(!err.contains("panicked"), "{spec}: {err}");
     }
-    let o = Command::new(env!("CARGO_BIN_EXE_fraglam")).args(["run", "/nonexistent/spec.json"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_fraglam"))
+        .args(["run", "/nonexistent/spec.json"])
+        .output()
+        .unwrap();
     assert_ne!(o.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read"));
 }

@@ -13,7 +13,10 @@ fn sweep(threads: usize) -> Vec<String> {
         json!({"test": "mtct", "resolution": "coarse", "n50": 45, "cracks": "offset", "displacement_mm": 0.6, "snapshots": 0}),
         json!({"test": "mtct", "resolution": "coarse", "n50": 80, "adhesion": "shared_nodes", "displacement_mm": 0.6, "snapshots": 0}),
     ];
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         specs
             .par_iter()
@@ -32,7 +35,21 @@ fn bit_identical_with_one_and_two_threads() {
 
 #[test]
 fn the_seed_changes_the_packing() {
-    let a = run(&parse_spec(&json!({"test": "mtct", "resolution": "coarse", "displacement_mm": 0.3, "seed": 1})).unwrap(), &mut Silent).unwrap();
-    let b = run(&parse_spec(&json!({"test": "mtct", "resolution": "coarse", "displacement_mm": 0.3, "seed": 2})).unwrap(), &mut Silent).unwrap();
+    let a = run(
+        &parse_spec(
+            &json!({"test": "mtct", "resolution": "coarse", "displacement_mm": 0.3, "seed": 1}),
+        )
+        .unwrap(),
+        &mut Silent,
+    )
+    .unwrap();
+    let b = run(
+        &parse_spec(
+            &json!({"test": "mtct", "resolution": "coarse", "displacement_mm": 0.3, "seed": 2}),
+        )
+        .unwrap(),
+        &mut Silent,
+    )
+    .unwrap();
     assert_ne!(a.curve.force_n, b.curve.force_n);
 }

@@ -24,13 +24,20 @@ fn steady_force(r: &RunResult) -> f64 {
 fn tct_steady_delamination_force_is_about_300_n_and_mass_scaling_converged() {
     let a = sim(json!({"test": "tct", "snapshots": 0}));
     let fa = steady_force(&a);
-    assert!((240.0..=360.0).contains(&fa), "steady TCT force {fa:.0} N (paper ~300 N +-20 %)");
+    assert!(
+        (240.0..=360.0).contains(&fa),
+        "steady TCT force {fa:.0} N (paper ~300 N +-20 %)"
+    );
     assert_eq!(a.metrics.failure_mode, FailureMode::Delamination);
     assert!(a.metrics.plateau_force_n.is_some(), "TCT shows a plateau");
     let b = sim(json!({"test": "tct", "snapshots": 0, "mass_scale": 50}));
     let fb = steady_force(&b);
     let change = (fa - fb).abs() / fb;
-    assert!(change < 0.03, "mass scale 100 -> 50 changes the steady force {fa:.1} -> {fb:.1} N ({:.1} %)", 100.0 * change);
+    assert!(
+        change < 0.03,
+        "mass scale 100 -> 50 changes the steady force {fa:.1} -> {fb:.1} N ({:.1} %)",
+        100.0 * change
+    );
 }
 
 fn modulus(n50: f64, cracks: &str) -> f64 {
@@ -44,7 +51,10 @@ fn offset_over_aligned_initial_modulus_ratio_falls_with_n50() {
     let ratio = |n| modulus(n, "offset") / modulus(n, "aligned");
     let (r10, r45, r150) = (ratio(10.0), ratio(45.0), ratio(150.0));
     assert!(r10 > 1.3, "N50 = 10: ratio {r10:.2}");
-    assert!(r10 > r45 && r45 > r150, "ratio must fall with N50: {r10:.2}, {r45:.2}, {r150:.2}");
+    assert!(
+        r10 > r45 && r45 > r150,
+        "ratio must fall with N50: {r10:.2}, {r45:.2}, {r150:.2}"
+    );
 }
 
 /// Paper Fig. 5(c) / 6(c): aligned cracks with shared nodes fail by interlayer tearing with a
@@ -52,7 +62,8 @@ fn offset_over_aligned_initial_modulus_ratio_falls_with_n50() {
 #[test]
 fn aligned_shared_nodes_tears_and_smaller_fragments_fail_lower() {
     let big = sim(json!({"test": "mtct", "n50": 10, "adhesion": "shared_nodes", "snapshots": 0}));
-    let small = sim(json!({"test": "mtct", "n50": 150, "adhesion": "shared_nodes", "snapshots": 0}));
+    let small =
+        sim(json!({"test": "mtct", "n50": 150, "adhesion": "shared_nodes", "snapshots": 0}));
     for r in [&big, &small] {
         assert_eq!(r.metrics.failure_mode, FailureMode::InterlayerTearing);
         assert!(r.broken_bonds.pvb_pvb_tension > 0, "the PVB itself breaks");
@@ -71,7 +82,9 @@ fn aligned_shared_nodes_tears_and_smaller_fragments_fail_lower() {
 /// stronger than with aligned cracks.
 #[test]
 fn offset_shared_nodes_does_not_tear_and_is_stronger() {
-    let off = sim(json!({"test": "mtct", "n50": 150, "cracks": "offset", "adhesion": "shared_nodes", "snapshots": 0}));
+    let off = sim(
+        json!({"test": "mtct", "n50": 150, "cracks": "offset", "adhesion": "shared_nodes", "snapshots": 0}),
+    );
     assert_ne!(off.metrics.failure_mode, FailureMode::InterlayerTearing);
     let al = sim(json!({"test": "mtct", "n50": 150, "adhesion": "shared_nodes", "snapshots": 0}));
     assert!(off.metrics.peak_stress_mpa > 1.5 * al.metrics.peak_stress_mpa);
@@ -84,7 +97,11 @@ fn calibrated_adhesion_delaminates_with_a_plateau() {
     assert_eq!(r.metrics.failure_mode, FailureMode::Delamination);
     let p = r.metrics.plateau_stress_mpa.expect("a plateau");
     assert!(p > 0.5 * r.metrics.peak_stress_mpa);
-    assert!(r.debonded_length_mm > 10.0, "debonded {:.1} mm", r.debonded_length_mm);
+    assert!(
+        r.debonded_length_mm > 10.0,
+        "debonded {:.1} mm",
+        r.debonded_length_mm
+    );
 }
 
 /// Rigid fragments (fast) and bonded-disk fragments (faithful) agree (glass is ~1e4 times stiffer
@@ -96,7 +113,10 @@ fn rigid_and_bonded_glass_agree() {
     bonded["glass_model"] = json!("bonded");
     let (r, b) = (sim(base), sim(bonded));
     let (er, eb) = (r.metrics.initial_modulus_mpa, b.metrics.initial_modulus_mpa);
-    assert!((er - eb).abs() < 0.05 * er, "rigid {er:.0} MPa vs bonded {eb:.0} MPa");
+    assert!(
+        (er - eb).abs() < 0.05 * er,
+        "rigid {er:.0} MPa vs bonded {eb:.0} MPa"
+    );
     assert!(b.diagnostics.rigid_bodies == 0 && r.diagnostics.rigid_bodies > 0);
 }
 

@@ -3,7 +3,9 @@
 //! failure, frictional sliding at mu Fn, a hexagonal glass block in uniaxial tension recovering
 //! E and nu, and energy conservation without damping.
 
-use fraglam::engine::bond::{bond_section, with_inverse, BondCore, BondExt, BROKEN_TENSION, INTACT};
+use fraglam::engine::bond::{
+    bond_section, with_inverse, BondCore, BondExt, BROKEN_TENSION, INTACT,
+};
 use fraglam::engine::effects::{Effect, EffectContext};
 use fraglam::engine::packing::hex;
 use fraglam::engine::rng::Rng;
@@ -20,7 +22,13 @@ fn bonded_pair() -> World {
     w.p.push(0.0, 0.0, r, m, i, PVB, DYNAMIC, NO_SHEET);
     w.p.push(2.0 * r, 0.0, r, m, i, PVB, DYNAMIC, NO_SHEET);
     let (rbar, area, inertia) = bond_section(r, r, 1.0, T);
-    let core = BondCore { i: 0, j: 1, d0: 2.0 * r, kn_a: 53.0 * area, brk: 0.0 };
+    let core = BondCore {
+        i: 0,
+        j: 1,
+        d0: 2.0 * r,
+        kn_a: 53.0 * area,
+        brk: 0.0,
+    };
     let ext = with_inverse(BondExt {
         ks_a: 30.0 * area,
         kn_i: 53.0 * inertia,
@@ -52,13 +60,22 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
 fn parallel_bond_force_moment_and_shear_through_the_geometry() {
     let (kn_a, ks_a, kn_i) = {
         let w = bonded_pair();
-        (w.bonds.core[0].kn_a, w.bonds.ext[0].ks_a, w.bonds.ext[0].kn_i)
+        (
+            w.bonds.core[0].kn_a,
+            w.bonds.ext[0].ks_a,
+            w.bonds.ext[0].kn_i,
+        )
     };
     // stretch: F_j = -kn A du (pulls j back), F_i opposite, no torque
     let mut w = bonded_pair();
     w.p.x[1] += 0.01;
     w.compute_forces();
-    assert!(close(w.p.fx[1], -kn_a * 0.01, 1e-12), "{} vs {}", w.p.fx[1], -kn_a * 0.01);
+    assert!(
+        close(w.p.fx[1], -kn_a * 0.01, 1e-12),
+        "{} vs {}",
+        w.p.fx[1],
+        -kn_a * 0.01
+    );
     assert!(close(w.p.fx[0], kn_a * 0.01, 1e-12));
     assert!(w.p.tq[0].abs() < 1e-12 && w.p.tq[1].abs() < 1e-12);
     // bending: rotate j by theta -> M = kn I theta resists (torque -M on j, +M on i)
@@ -96,7 +113,11 @@ fn parallel_bond_breaks_in_tension_then_acts_as_a_contact() {
     w.compute_forces();
     // both disks are PVB: PVB-PVB contact stiffness E*/(R1+R2) * 2 R t
     let kn_c = 8.0 / (2.0 * 0.115) * 2.0 * 0.115 * T;
-    assert!(close(w.p.fx[1], kn_c * 0.001, 1e-9), "contact force {}", w.p.fx[1]);
+    assert!(
+        close(w.p.fx[1], kn_c * 0.001, 1e-9),
+        "contact force {}",
+        w.p.fx[1]
+    );
 }
 
 #[test]
@@ -122,7 +143,11 @@ fn frictional_sliding_is_capped_at_mu_fn() {
         last = w.p.fy[1];
     }
     assert!(close(w.p.fx[1], fn_, 1e-9), "normal force {}", w.p.fx[1]);
-    assert!(close(last, -0.3 * fn_, 1e-9), "sliding force {last} vs {}", -0.3 * fn_);
+    assert!(
+        close(last, -0.3 * fn_, 1e-9),
+        "sliding force {last} vs {}",
+        -0.3 * fn_
+    );
 }
 
 /// Adds fixed external forces every step (an `Effect` may only add forces).
@@ -156,7 +181,13 @@ fn hex_block(cols: usize, rows: usize, r: f64, t: f64) -> (World, Vec<hex::Site>
     let (kn_a, ks_a) = hex::lattice_stiffness(e, nu, t);
     let (rbar, area, inertia) = bond_section(r, r, 1.0, t);
     for (a, b) in hex::neighbour_pairs(&sites, r) {
-        let core = BondCore { i: a as u32, j: b as u32, d0: 2.0 * r, kn_a, brk: 0.0 };
+        let core = BondCore {
+            i: a as u32,
+            j: b as u32,
+            d0: 2.0 * r,
+            kn_a,
+            brk: 0.0,
+        };
         let ext = with_inverse(BondExt {
             ks_a,
             kn_i: kn_a / area * inertia,
@@ -176,7 +207,11 @@ fn hex_block(cols: usize, rows: usize, r: f64, t: f64) -> (World, Vec<hex::Site>
 /// Least-squares fit u = a x + b y + c; returns (a, b).
 fn gradient(x: &[f64], y: &[f64], u: &[f64]) -> (f64, f64) {
     let n = x.len() as f64;
-    let (mx, my, mu) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n, u.iter().sum::<f64>() / n);
+    let (mx, my, mu) = (
+        x.iter().sum::<f64>() / n,
+        y.iter().sum::<f64>() / n,
+        u.iter().sum::<f64>() / n,
+    );
     let (mut sxx, mut syy, mut sxy, mut sxu, mut syu) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for k in 0..x.len() {
         let (dx, dy, du) = (x[k] - mx, y[k] - my, u[k] - mu);
@@ -206,7 +241,11 @@ fn hexagonal_glass_block_recovers_e_and_nu() {
         left.push(*idx.first().unwrap());
         right.push(*idx.last().unwrap());
     }
-    let pull: Vec<Box<dyn Effect>> = vec![Box::new(Pull { left, right, f: f_row })];
+    let pull: Vec<Box<dyn Effect>> = vec![Box::new(Pull {
+        left,
+        right,
+        f: f_row,
+    })];
     w.damping = 0.7;
     let dt = 0.8 * w.critical_dt();
     w.prepare(dt);
@@ -214,7 +253,9 @@ fn hexagonal_glass_block_recovers_e_and_nu() {
     for _ in 0..12_000 {
         w.step(&pull);
     }
-    let interior: Vec<usize> = (0..sites.len()).filter(|&k| x0[k] > 8.0 * r && x0[k] < 2.0 * r * cols as f64 - 8.0 * r).collect();
+    let interior: Vec<usize> = (0..sites.len())
+        .filter(|&k| x0[k] > 8.0 * r && x0[k] < 2.0 * r * cols as f64 - 8.0 * r)
+        .collect();
     let xs: Vec<f64> = interior.iter().map(|&k| x0[k]).collect();
     let ys: Vec<f64> = interior.iter().map(|&k| y0[k]).collect();
     let ux: Vec<f64> = interior.iter().map(|&k| w.p.x[k] - x0[k]).collect();
@@ -251,7 +292,11 @@ fn energy_is_conserved_without_damping() {
         let se = se_n + w.strain_energy_split().1;
         let mut ke = 0.0;
         for k in 0..n {
-            let (vx, vy, om) = (0.5 * (vx0[k] + w.p.vx[k]), 0.5 * (vy0[k] + w.p.vy[k]), 0.5 * (w0[k] + w.p.w[k]));
+            let (vx, vy, om) = (
+                0.5 * (vx0[k] + w.p.vx[k]),
+                0.5 * (vy0[k] + w.p.vy[k]),
+                0.5 * (w0[k] + w.p.w[k]),
+            );
             ke += 0.5 * w.p.m[k] * (vx * vx + vy * vy) + 0.5 * w.p.inertia[k] * om * om;
         }
         let e = ke + se;

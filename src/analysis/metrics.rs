@@ -15,7 +15,9 @@ use crate::engine::result::{Curve, FailureMode, Metrics};
 
 /// Least-squares slope of y on x over points with 0 <= x <= window.
 pub fn initial_modulus(x: &[f64], y: &[f64], window: f64) -> f64 {
-    let mut idx: Vec<usize> = (0..x.len()).filter(|&k| x[k] >= 0.0 && x[k] <= window).collect();
+    let mut idx: Vec<usize> = (0..x.len())
+        .filter(|&k| x[k] >= 0.0 && x[k] <= window)
+        .collect();
     if idx.len() < 3 {
         idx = (0..x.len().min(3)).collect();
     }
@@ -85,7 +87,9 @@ pub fn plateau(strain: &[f64], y: &[f64], end: usize) -> Option<f64> {
         return None;
     }
     let change = initial_modulus(xs, seg, f64::INFINITY) * (xs[xs.len() - 1] - xs[0]);
-    let peak = moving_average(&y[..end], (end / 50).max(1)).into_iter().fold(f64::MIN, f64::max);
+    let peak = moving_average(&y[..end], (end / 50).max(1))
+        .into_iter()
+        .fold(f64::MIN, f64::max);
     if change.abs() < 0.2 * median && iqr < 0.25 * median && median >= 0.5 * peak {
         Some(median)
     } else {
@@ -96,7 +100,11 @@ pub fn plateau(strain: &[f64], y: &[f64], end: usize) -> Option<f64> {
 /// All metrics of a curve. `delaminated` says whether glass-PVB bonds broke noticeably.
 pub fn compute(c: &Curve, window: f64, delaminated: bool) -> Metrics {
     let n = c.stress_mpa.len();
-    let (ipk, peak) = c.stress_mpa.iter().enumerate().fold((0, f64::MIN), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
+    let (ipk, peak) = c
+        .stress_mpa
+        .iter()
+        .enumerate()
+        .fold((0, f64::MIN), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
     let fail = failure_index(&c.force_n);
     let end = fail.unwrap_or(n);
     let plateau_stress = plateau(&c.strain, &c.stress_mpa, end);
@@ -137,9 +145,17 @@ mod tests {
     fn plateau_failure_and_modes() {
         // rise to 5 MPa by strain 0.05, flat to 0.4
         let strain: Vec<f64> = (0..400).map(|k| k as f64 * 0.001).collect();
-        let stress: Vec<f64> = strain.iter().map(|&e| if e < 0.05 { 100.0 * e } else { 5.0 }).collect();
+        let stress: Vec<f64> = strain
+            .iter()
+            .map(|&e| if e < 0.05 { 100.0 * e } else { 5.0 })
+            .collect();
         let force: Vec<f64> = stress.iter().map(|s| s * 30.4).collect();
-        let c = Curve { displacement_mm: strain.iter().map(|e| e * 125.0).collect(), force_n: force, strain: strain.clone(), stress_mpa: stress };
+        let c = Curve {
+            displacement_mm: strain.iter().map(|e| e * 125.0).collect(),
+            force_n: force,
+            strain: strain.clone(),
+            stress_mpa: stress,
+        };
         let m = compute(&c, 0.01, true);
         assert!((m.plateau_stress_mpa.unwrap() - 5.0).abs() < 1e-9);
         // brief deep dips do not hide a plateau
@@ -157,12 +173,23 @@ mod tests {
         }
         let m2 = compute(&c2, 0.01, false);
         assert_eq!(m2.failure_mode, FailureMode::InterlayerTearing);
-        assert!((m2.failure_strain.unwrap() - 0.2).abs() < 0.005, "within the smoothing window");
+        assert!(
+            (m2.failure_strain.unwrap() - 0.2).abs() < 0.005,
+            "within the smoothing window"
+        );
         // a steadily rising curve has no plateau
         let rising: Vec<f64> = strain.iter().map(|&e| 10.0 * e).collect();
         assert_eq!(plateau(&strain, &rising, 400), None);
         // noise of +-20 % around a flat mean is still a plateau
-        let noisy: Vec<f64> = (0..400).map(|k| if k < 50 { 0.1 * k as f64 } else { 5.0 * (1.0 + 0.2 * ((k * 7919 % 13) as f64 / 6.0 - 1.0)) }).collect();
+        let noisy: Vec<f64> = (0..400)
+            .map(|k| {
+                if k < 50 {
+                    0.1 * k as f64
+                } else {
+                    5.0 * (1.0 + 0.2 * ((k * 7919 % 13) as f64 / 6.0 - 1.0))
+                }
+            })
+            .collect();
         assert!((plateau(&strain, &noisy, 400).unwrap() - 5.0).abs() < 0.3);
     }
 }

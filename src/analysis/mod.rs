@@ -2,7 +2,7 @@
 //! comparison with a model (`compare.rs`) and diagnosis of missing effects (`diagnose.rs`).
 //! No I/O, no engine state.
 
-pub mod metrics;
 pub mod compare;
 pub mod diagnose;
 pub mod measurement;
+pub mod metrics;

@@ -23,17 +23,27 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
     let sp = scenario::build(plan)?;
     let (mut w, measure) = (sp.world, sp.measure);
     let fx = effects::build_effects(&plan.effects);
-    let ctx = EffectContext { plan, strain_rate_s: plan.speed_mm_s / plan.gauge_length_mm() };
+    let ctx = EffectContext {
+        plan,
+        strain_rate_s: plan.speed_mm_s / plan.gauge_length_mm(),
+    };
     for e in &fx {
         e.setup(&mut w, &ctx);
     }
     w.settle_setup();
     let dt_crit = w.critical_dt();
     if !dt_crit.is_finite() || dt_crit <= 0.0 {
-        return Err(EngineError::Invalid("no free particle: nothing to simulate".into()));
+        return Err(EngineError::Invalid(
+            "no free particle: nothing to simulate".into(),
+        ));
     }
     let dt = match plan.dt_s {
-        Some(d) if d > dt_crit => return Err(EngineError::UnstableTimestep { dt_s: d, critical_s: dt_crit }),
+        Some(d) if d > dt_crit => {
+            return Err(EngineError::UnstableTimestep {
+                dt_s: d,
+                critical_s: dt_crit,
+            })
+        }
         Some(d) => d,
         None => plan.dt_safety * dt_crit,
     };
@@ -41,7 +51,10 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
     let run_steps = (plan.displacement_mm / plan.speed_mm_s / dt).ceil() as u64;
     let est = run_steps;
     if est > MAX_STEPS {
-        return Err(EngineError::TooManySteps { steps: est, limit: MAX_STEPS });
+        return Err(EngineError::TooManySteps {
+            steps: est,
+            limit: MAX_STEPS,
+        });
     }
     w.grips.speed = plan.speed_mm_s;
     // start in steady (affine) motion: no speed ramp, no start-up shock
@@ -61,7 +74,9 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
     let snap_at: Vec<f64> = match plan.snapshots {
         0 => vec![],
         1 => vec![plan.displacement_mm],
-        s => (0..s).map(|k| plan.displacement_mm * k as f64 / (s - 1) as f64).collect(),
+        s => (0..s)
+            .map(|k| plan.displacement_mm * k as f64 / (s - 1) as f64)
+            .collect(),
     };
     let mut next_snap = 0;
     // failure watch on a running mean of the force (DEM force records are noisy)
@@ -86,7 +101,10 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
             let ff = acc_fixed / acc_n as f64;
             (acc_f, acc_fixed, acc_n) = (0.0, 0.0, 0);
             if !f.is_finite() {
-                return Err(EngineError::Diverged { step: w.steps, what: "grip force is not finite".into() });
+                return Err(EngineError::Diverged {
+                    step: w.steps,
+                    what: "grip force is not finite".into(),
+                });
             }
             let d = w.grips.displacement;
             raw.displacement_mm.push(d);
@@ -94,7 +112,11 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
             raw.strain.push(measure.strain(d));
             raw.stress_mpa.push(measure.stress(&w, f));
             let se = w.strain_energy();
-            ratios.push(if se > 0.0 { w.kinetic_energy() / se } else { f64::NAN });
+            ratios.push(if se > 0.0 {
+                w.kinetic_energy() / se
+            } else {
+                f64::NAN
+            });
             imb_sum += (f - ff).abs();
             imb_n += 1;
             recent.push_back(f);
@@ -115,7 +137,11 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
             }
         }
         if w.steps % progress_every == 0 {
-            rec.progress((w.grips.displacement / plan.displacement_mm).min(1.0), w.grips.displacement, w.grips.pulled_force);
+            rec.progress(
+                (w.grips.displacement / plan.displacement_mm).min(1.0),
+                w.grips.displacement,
+                w.grips.pulled_force,
+            );
             if rec.cancelled() {
                 return Err(EngineError::Cancelled);
             }
@@ -127,14 +153,25 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
     }
     let broken = broken_counts(&w, initial);
     let debonded = debonded_length(&w, &glass_with_adhesion);
-    let delaminated = broken.glass_pvb_initial > 0 && (broken.glass_pvb_tension + broken.glass_pvb_shear) * 50 > broken.glass_pvb_initial;
+    let delaminated = broken.glass_pvb_initial > 0
+        && (broken.glass_pvb_tension + broken.glass_pvb_shear) * 50 > broken.glass_pvb_initial;
     let metrics = metrics::compute(&raw, plan.modulus_window_strain, delaminated);
     // quasi-static check over the loading history up to failure (the snap-back after a tear is
     // dynamic by nature and says nothing about the loading rate)
-    let upto = metrics::failure_index(&raw.force_n).unwrap_or(ratios.len()).min(ratios.len());
-    let pre: Vec<f64> = ratios[..upto].iter().copied().filter(|r| r.is_finite()).collect();
+    let upto = metrics::failure_index(&raw.force_n)
+        .unwrap_or(ratios.len())
+        .min(ratios.len());
+    let pre: Vec<f64> = ratios[..upto]
+        .iter()
+        .copied()
+        .filter(|r| r.is_finite())
+        .collect();
     let ratio_max = pre.iter().copied().fold(0.0, f64::max);
-    let ratio_mean = if pre.is_empty() { 0.0 } else { pre.iter().sum::<f64>() / pre.len() as f64 };
+    let ratio_mean = if pre.is_empty() {
+        0.0
+    } else {
+        pre.iter().sum::<f64>() / pre.len() as f64
+    };
     rec.progress(1.0, w.grips.displacement, w.grips.pulled_force);
     let fmax = raw.force_n.iter().cloned().fold(0.0, f64::max).max(1e-12);
     Ok(RunResult {
@@ -153,7 +190,11 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
             rigid_bodies: w.bodies.len(),
             kinetic_to_strain_energy_max: ratio_max,
             kinetic_to_strain_energy_mean: ratio_mean,
-            grip_force_imbalance: if imb_n > 0 { imb_sum / imb_n as f64 / fmax } else { 0.0 },
+            grip_force_imbalance: if imb_n > 0 {
+                imb_sum / imb_n as f64 / fmax
+            } else {
+                0.0
+            },
             wall_time_s,
             setup_time_s,
             pvb_coordination: sp.pvb_coordination,
@@ -173,15 +214,29 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
 
 /// Block-average a curve by `k` points.
 fn downsample(c: &Curve, k: usize) -> Curve {
-    let avg = |v: &[f64]| -> Vec<f64> { v.chunks(k).map(|ch| ch.iter().sum::<f64>() / ch.len() as f64).collect() };
+    let avg = |v: &[f64]| -> Vec<f64> {
+        v.chunks(k)
+            .map(|ch| ch.iter().sum::<f64>() / ch.len() as f64)
+            .collect()
+    };
     let last = |v: &[f64]| -> Vec<f64> { v.chunks(k).map(|ch| ch[ch.len() - 1]).collect() };
-    Curve { displacement_mm: last(&c.displacement_mm), force_n: avg(&c.force_n), strain: last(&c.strain), stress_mpa: avg(&c.stress_mpa) }
+    Curve {
+        displacement_mm: last(&c.displacement_mm),
+        force_n: avg(&c.force_n),
+        strain: last(&c.strain),
+        stress_mpa: avg(&c.stress_mpa),
+    }
 }
 
 /// Glass particles that carry at least one adhesion bond at the start.
 fn adhesion_particles(w: &World) -> Vec<usize> {
     (0..w.p.len())
-        .filter(|&k| w.p.mat[k] == GLASS && w.bonds_of(k).iter().any(|&(_, b)| w.bonds.class[b as usize] == world::GLASS_PVB))
+        .filter(|&k| {
+            w.p.mat[k] == GLASS
+                && w.bonds_of(k)
+                    .iter()
+                    .any(|&(_, b)| w.bonds.class[b as usize] == world::GLASS_PVB)
+        })
         .collect()
 }
 
@@ -190,9 +245,10 @@ fn debonded_length(w: &World, glass: &[usize]) -> f64 {
     glass
         .iter()
         .filter(|&&k| {
-            !w.bonds_of(k)
-                .iter()
-                .any(|&(_, b)| w.bonds.class[b as usize] == world::GLASS_PVB && bond::carries_load(w.bonds.state[b as usize]))
+            !w.bonds_of(k).iter().any(|&(_, b)| {
+                w.bonds.class[b as usize] == world::GLASS_PVB
+                    && bond::carries_load(w.bonds.state[b as usize])
+            })
         })
         .map(|&k| 2.0 * w.p.r[k])
         .sum()
@@ -247,12 +303,22 @@ fn snapshot(w: &World) -> Snapshot {
         if st == bond::BROKEN_TENSION || st == bond::BROKEN_SHEAR {
             let c = &w.bonds.core[b];
             let (i, j) = (c.i as usize, c.j as usize);
-            s.broken.push([p.x[i] as f32, p.y[i] as f32, p.x[j] as f32, p.y[j] as f32]);
-            s.broken_kind.push(if w.bonds.class[b] == world::GLASS_PVB { 1 } else { 0 });
+            s.broken
+                .push([p.x[i] as f32, p.y[i] as f32, p.x[j] as f32, p.y[j] as f32]);
+            s.broken_kind.push(if w.bonds.class[b] == world::GLASS_PVB {
+                1
+            } else {
+                0
+            });
         }
     }
     for b in &w.bodies {
-        s.fragments.push([(b.x - b.half[0]) as f32, (b.y - b.half[1]) as f32, (b.x + b.half[0]) as f32, (b.y + b.half[1]) as f32]);
+        s.fragments.push([
+            (b.x - b.half[0]) as f32,
+            (b.y - b.half[1]) as f32,
+            (b.x + b.half[0]) as f32,
+            (b.y + b.half[1]) as f32,
+        ]);
     }
     s
 }

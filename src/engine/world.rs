@@ -81,7 +81,17 @@ impl Particles {
 
     /// Add a particle at rest; returns its index.
     #[allow(clippy::too_many_arguments)]
-    pub fn push(&mut self, x: f64, y: f64, r: f64, m: f64, inertia: f64, mat: u8, kin: u8, sheet: u8) -> u32 {
+    pub fn push(
+        &mut self,
+        x: f64,
+        y: f64,
+        r: f64,
+        m: f64,
+        inertia: f64,
+        mat: u8,
+        kin: u8,
+        sheet: u8,
+    ) -> u32 {
         let k = self.x.len() as u32;
         self.x.push(x);
         self.y.push(y);
@@ -276,7 +286,15 @@ fn pair_kin(p: &Particles, i: usize, j: usize, dt: f64) -> PairKin {
     let dvx = (p.vx[j] + p.w[j] * lj * ny) - (p.vx[i] - p.w[i] * li * ny);
     let dvy = (p.vy[j] - p.w[j] * lj * nx) - (p.vy[i] + p.w[i] * li * nx);
     let vt = -dvx * ny + dvy * nx;
-    PairKin { nx, ny, d, li, lj, dus: vt * dt, theta: p.th[j] - p.th[i] }
+    PairKin {
+        nx,
+        ny,
+        d,
+        li,
+        lj,
+        dus: vt * dt,
+        theta: p.th[j] - p.th[i],
+    }
 }
 
 /// Apply tension `t`, shear `fs` (on j along the tangent) and moment `m` to the pair.
@@ -295,7 +313,12 @@ fn apply(p: &mut Particles, i: usize, j: usize, k: &PairKin, t: f64, fs: f64, m:
 impl World {
     /// An empty world with the given out-of-plane thickness (mm).
     pub fn new(thickness: f64) -> Self {
-        World { thickness, pb_mcf: 1.0, skin: 0.05, ..Default::default() }
+        World {
+            thickness,
+            pb_mcf: 1.0,
+            skin: 0.05,
+            ..Default::default()
+        }
     }
 
     /// Is the particle free to move (directly or through a dynamic body)?
@@ -354,7 +377,9 @@ impl World {
     }
 
     fn intact_bond_between(&self, i: usize, j: usize) -> bool {
-        self.bonds_of(i).iter().any(|&(o, b)| o as usize == j && bond::carries_load(self.bonds.state[b as usize]))
+        self.bonds_of(i)
+            .iter()
+            .any(|&(o, b)| o as usize == j && bond::carries_load(self.bonds.state[b as usize]))
     }
 
     /// Contact parameters for a pair, or None if such pairs do not interact when unbonded.
@@ -403,7 +428,14 @@ impl World {
                 return;
             }
             if let Some((kn, ks, mu)) = self.contact_params(i, j) {
-                fresh.push(Contact { i: i as u32, j: j as u32, kn, ks, mu, fs: 0.0 });
+                fresh.push(Contact {
+                    i: i as u32,
+                    j: j as u32,
+                    kn,
+                    ks,
+                    mu,
+                    fs: 0.0,
+                });
             }
         });
         fresh.sort_unstable_by_key(|c| (c.i, c.j));
@@ -443,7 +475,11 @@ impl World {
             }
             let c = &self.bonds.core[b];
             let e = &self.bonds.ext[b];
-            let scale = if self.bonds.law[b] == Law::Soft { visco } else { 1.0 };
+            let scale = if self.bonds.law[b] == Law::Soft {
+                visco
+            } else {
+                1.0
+            };
             let k = (c.kn_a + e.ks_a) * scale;
             for (a, o) in [(c.i as usize, c.j as usize), (c.j as usize, c.i as usize)] {
                 let arm = c.d0 * self.p.r[a] / (self.p.r[a] + self.p.r[o]);
@@ -510,7 +546,12 @@ impl World {
     pub fn affine_start(&mut self, speed: f64) {
         let len = self.length.max(1e-12);
         let frag_v = |sheet: u8, x: f64| -> Option<f64> {
-            let mut cuts: Vec<f64> = self.cracks.iter().filter(|c| c.0 == sheet).map(|c| c.1).collect();
+            let mut cuts: Vec<f64> = self
+                .cracks
+                .iter()
+                .filter(|c| c.0 == sheet)
+                .map(|c| c.1)
+                .collect();
             if cuts.is_empty() {
                 return None;
             }
@@ -602,10 +643,22 @@ impl World {
             if self.intact_bond_between(i, j) {
                 continue;
             }
-            let Some((kn, ks, mu)) = self.contact_params(i, j) else { continue };
+            let Some((kn, ks, mu)) = self.contact_params(i, j) else {
+                continue;
+            };
             let key = (i as u32, j as u32);
             if let Err(at) = self.contacts.binary_search_by_key(&key, |c| (c.i, c.j)) {
-                self.contacts.insert(at, Contact { i: key.0, j: key.1, kn, ks, mu, fs: 0.0 });
+                self.contacts.insert(
+                    at,
+                    Contact {
+                        i: key.0,
+                        j: key.1,
+                        kn,
+                        ks,
+                        mu,
+                        fs: 0.0,
+                    },
+                );
             }
         }
         freed.clear();
@@ -615,7 +668,15 @@ impl World {
     fn bond_forces(&mut self) {
         let dt = self.dt;
         let mut broke = 0u64;
-        let Bonds { core, ext, state, soft, parallel, spring, .. } = &mut self.bonds;
+        let Bonds {
+            core,
+            ext,
+            state,
+            soft,
+            parallel,
+            spring,
+            ..
+        } = &mut self.bonds;
         let freed = &mut self.freed;
         let p = &mut self.p;
         if let Some(law) = self.soft_law {
@@ -732,7 +793,8 @@ impl World {
                 let k = k as usize;
                 fx += self.p.fx[k];
                 fy += self.p.fy[k];
-                tq += (self.p.x[k] - b.x) * self.p.fy[k] - (self.p.y[k] - b.y) * self.p.fx[k] + self.p.tq[k];
+                tq += (self.p.x[k] - b.x) * self.p.fy[k] - (self.p.y[k] - b.y) * self.p.fx[k]
+                    + self.p.tq[k];
             }
             b.fx = fx;
             b.fy = fy;
@@ -829,7 +891,8 @@ impl World {
         let mut e = 0.0;
         for k in 0..p.len() {
             if p.kin[k] == DYNAMIC {
-                e += 0.5 * p.m[k] * (p.vx[k] * p.vx[k] + p.vy[k] * p.vy[k]) + 0.5 * p.inertia[k] * p.w[k] * p.w[k];
+                e += 0.5 * p.m[k] * (p.vx[k] * p.vx[k] + p.vy[k] * p.vy[k])
+                    + 0.5 * p.inertia[k] * p.w[k] * p.w[k];
             }
         }
         for b in &self.bodies {
@@ -888,7 +951,9 @@ impl World {
 
     /// Indices of glass-PVB bonds.
     pub fn adhesion_bonds(&self) -> Vec<usize> {
-        (0..self.bonds.len()).filter(|&b| self.bonds.class[b] == GLASS_PVB).collect()
+        (0..self.bonds.len())
+            .filter(|&b| self.bonds.class[b] == GLASS_PVB)
+            .collect()
     }
 
     fn glass_end(&self, b: usize) -> usize {
@@ -904,7 +969,11 @@ impl World {
     pub fn bond_crack_distance_mm(&self, b: usize) -> f64 {
         let g = self.glass_end(b);
         let (sheet, x) = (self.p.sheet[g], self.p.x[g]);
-        self.cracks.iter().filter(|c| c.0 == sheet).map(|c| (x - c.1).abs()).fold(f64::INFINITY, f64::min)
+        self.cracks
+            .iter()
+            .filter(|c| c.0 == sheet)
+            .map(|c| (x - c.1).abs())
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Distance (mm) from the glass particle of bond `b` to the nearest crack face or specimen end.
@@ -952,7 +1021,11 @@ impl World {
 
     /// Add a Maxwell branch to every PVB soft bond.
     pub fn set_pvb_maxwell(&mut self, ratio: f64, tau_s: f64) {
-        self.pvb_maxwell = if ratio > 0.0 { Some((ratio, tau_s)) } else { None };
+        self.pvb_maxwell = if ratio > 0.0 {
+            Some((ratio, tau_s))
+        } else {
+            None
+        };
     }
 
     /// Apply pending set-up changes (rebuild the neighbour list if effects asked for it).

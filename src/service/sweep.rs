@@ -463,7 +463,10 @@ mod tests {
             "cracks[1]"
         );
         assert_eq!(field(json!({"adhesion": []})), "adhesion");
-        assert_eq!(field(json!({"base": {"resolution": "fine"}})), "base.resolution");
+        assert_eq!(
+            field(json!({"base": {"resolution": "fine"}})),
+            "base.resolution"
+        );
         assert_eq!(
             field(json!({"base": {"speed_mm_s": -2}})),
             "base.speed_mm_s"

@@ -24,7 +24,10 @@ pub struct SpecError {
 
 impl SpecError {
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        SpecError { field: field.into(), message: message.into() }
+        SpecError {
+            field: field.into(),
+            message: message.into(),
+        }
     }
 }
 
@@ -405,7 +408,11 @@ pub fn parse_spec(value: &serde_json::Value) -> Result<Plan, SpecError> {
         let mut err = serde_error(e.into_inner());
         // the path names the field for type errors too ("n50": "x", "pvb.soft_mode": "c")
         if path != "." && !path.is_empty() {
-            err.field = if err.field.is_empty() || path.ends_with(&err.field) { path } else { format!("{path}.{}", err.field) };
+            err.field = if err.field.is_empty() || path.ends_with(&err.field) {
+                path
+            } else {
+                format!("{path}.{}", err.field)
+            };
         }
         err
     })?;
@@ -436,20 +443,32 @@ fn serde_error(e: serde_json::Error) -> SpecError {
 
 fn check(field: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<f64, SpecError> {
     if !v.is_finite() {
-        return Err(SpecError::new(field, format!("must be a finite number, got {v}")));
+        return Err(SpecError::new(
+            field,
+            format!("must be a finite number, got {v}"),
+        ));
     }
     if v < lo || v > hi {
-        return Err(SpecError::new(field, format!("{what} must be in [{lo}, {hi}], got {v}")));
+        return Err(SpecError::new(
+            field,
+            format!("{what} must be in [{lo}, {hi}], got {v}"),
+        ));
     }
     Ok(v)
 }
 
 fn check_pos(field: &str, v: f64, hi: f64, what: &str) -> Result<f64, SpecError> {
     if !v.is_finite() {
-        return Err(SpecError::new(field, format!("must be a finite number, got {v}")));
+        return Err(SpecError::new(
+            field,
+            format!("must be a finite number, got {v}"),
+        ));
     }
     if v <= 0.0 || v > hi {
-        return Err(SpecError::new(field, format!("{what} must be > 0 and <= {hi}, got {v}")));
+        return Err(SpecError::new(
+            field,
+            format!("{what} must be > 0 and <= {hi}, got {v}"),
+        ));
     }
     Ok(v)
 }
@@ -457,22 +476,52 @@ fn check_pos(field: &str, v: f64, hi: f64, what: &str) -> Result<f64, SpecError>
 /// Validate a DTO into a plan (defaults filled, ranges checked, effects resolved).
 pub fn validate(spec: &JobSpec) -> Result<Plan, SpecError> {
     let test = spec.test;
-    let n50 = check_pos("n50", spec.n50.unwrap_or(45.0), 10_000.0, "N50 (fragments per 50 x 50 mm)")?;
+    let n50 = check_pos(
+        "n50",
+        spec.n50.unwrap_or(45.0),
+        10_000.0,
+        "N50 (fragments per 50 x 50 mm)",
+    )?;
     let resolution = spec.resolution.unwrap_or(Resolution::Paper);
     let (rmin, rmax, rg_default) = match resolution {
         Resolution::Paper => (0.10, 0.13, 0.25),
         Resolution::Coarse => (0.15, 0.195, 0.375),
     };
-    let glass_r = check_pos("glass.disk_radius_mm", spec.glass.disk_radius_mm.unwrap_or(rg_default), 5.0, "glass disk radius (mm)")?;
+    let glass_r = check_pos(
+        "glass.disk_radius_mm",
+        spec.glass.disk_radius_mm.unwrap_or(rg_default),
+        5.0,
+        "glass disk radius (mm)",
+    )?;
     let (len_d, wid_d, inter_d, disp_d) = match test {
         TestKind::Ut => (25.0, 6.0, 0.76, 60.0),
         TestKind::Tct => (125.0, 40.0, 1.34, 30.0),
         TestKind::Mtct => (125.0, 40.0, 0.76, 50.0),
     };
-    let length_mm = check_pos("length_mm", spec.length_mm.unwrap_or(len_d), 2000.0, "specimen length (mm)")?;
-    let width_mm = check_pos("width_mm", spec.width_mm.unwrap_or(wid_d), 2000.0, "specimen width (mm)")?;
-    let interlayer_mm = check_pos("interlayer_mm", spec.interlayer_mm.unwrap_or(inter_d), 50.0, "interlayer thickness (mm)")?;
-    let glass_mm = check_pos("glass_mm", spec.glass_mm.unwrap_or(5.0), 100.0, "glass thickness (mm)")?;
+    let length_mm = check_pos(
+        "length_mm",
+        spec.length_mm.unwrap_or(len_d),
+        2000.0,
+        "specimen length (mm)",
+    )?;
+    let width_mm = check_pos(
+        "width_mm",
+        spec.width_mm.unwrap_or(wid_d),
+        2000.0,
+        "specimen width (mm)",
+    )?;
+    let interlayer_mm = check_pos(
+        "interlayer_mm",
+        spec.interlayer_mm.unwrap_or(inter_d),
+        50.0,
+        "interlayer thickness (mm)",
+    )?;
+    let glass_mm = check_pos(
+        "glass_mm",
+        spec.glass_mm.unwrap_or(5.0),
+        100.0,
+        "glass thickness (mm)",
+    )?;
     if test != TestKind::Ut && interlayer_mm < 2.0 * rmax {
         return Err(SpecError::new(
             "interlayer_mm",
@@ -480,63 +529,217 @@ pub fn validate(spec: &JobSpec) -> Result<Plan, SpecError> {
         ));
     }
     if test == TestKind::Ut && width_mm < 4.0 * rmax {
-        return Err(SpecError::new("width_mm", format!("UT width {width_mm} mm is below two particle diameters")));
+        return Err(SpecError::new(
+            "width_mm",
+            format!("UT width {width_mm} mm is below two particle diameters"),
+        ));
     }
     if glass_mm < 2.0 * glass_r {
-        return Err(SpecError::new("glass_mm", "glass sheet thinner than one glass disk"));
+        return Err(SpecError::new(
+            "glass_mm",
+            "glass sheet thinner than one glass disk",
+        ));
     }
     let crack_x_mm = spec.crack_x_mm.unwrap_or(length_mm / 2.0);
-    check("crack_x_mm", crack_x_mm, 2.0 * glass_r, length_mm - 2.0 * glass_r, "crack position (mm)")?;
+    check(
+        "crack_x_mm",
+        crack_x_mm,
+        2.0 * glass_r,
+        length_mm - 2.0 * glass_r,
+        "crack position (mm)",
+    )?;
     if test == TestKind::Mtct && 50.0 / n50.sqrt() < 4.0 * glass_r {
         return Err(SpecError::new(
             "n50",
-            format!("N50 = {n50} gives fragments of {:.3} mm, shorter than two glass disks ({} mm)", 50.0 / n50.sqrt(), 4.0 * glass_r),
+            format!(
+                "N50 = {n50} gives fragments of {:.3} mm, shorter than two glass disks ({} mm)",
+                50.0 / n50.sqrt(),
+                4.0 * glass_r
+            ),
         ));
     }
-    let temperature_c = check("temperature_c", spec.temperature_c.unwrap_or(20.0), -60.0, 150.0, "test temperature (degC)")?;
-    let speed_mm_s = check_pos("speed_mm_s", spec.speed_mm_s.unwrap_or(200.0), 1.0e5, "grip speed (mm/s)")?;
-    let displacement_mm = check_pos("displacement_mm", spec.displacement_mm.unwrap_or(disp_d), 10.0 * length_mm, "grip displacement (mm)")?;
-    let mass_scale = check("mass_scale", spec.mass_scale.unwrap_or(100.0), 1.0, 1.0e8, "mass scaling factor")?;
-    let damping = check("damping", spec.damping.unwrap_or(0.7), 0.0, 0.99, "local damping")?;
-    let dt_safety = check("dt_safety", spec.dt_safety.unwrap_or(0.8), 1e-4, 1.0, "time-step safety factor")?;
+    let temperature_c = check(
+        "temperature_c",
+        spec.temperature_c.unwrap_or(20.0),
+        -60.0,
+        150.0,
+        "test temperature (degC)",
+    )?;
+    let speed_mm_s = check_pos(
+        "speed_mm_s",
+        spec.speed_mm_s.unwrap_or(200.0),
+        1.0e5,
+        "grip speed (mm/s)",
+    )?;
+    let displacement_mm = check_pos(
+        "displacement_mm",
+        spec.displacement_mm.unwrap_or(disp_d),
+        10.0 * length_mm,
+        "grip displacement (mm)",
+    )?;
+    let mass_scale = check(
+        "mass_scale",
+        spec.mass_scale.unwrap_or(100.0),
+        1.0,
+        1.0e8,
+        "mass scaling factor",
+    )?;
+    let damping = check(
+        "damping",
+        spec.damping.unwrap_or(0.7),
+        0.0,
+        0.99,
+        "local damping",
+    )?;
+    let dt_safety = check(
+        "dt_safety",
+        spec.dt_safety.unwrap_or(0.8),
+        1e-4,
+        1.0,
+        "time-step safety factor",
+    )?;
     let dt_s = match spec.dt_s {
         Some(v) => Some(check_pos("dt_s", v, 1.0, "time step (s)")?),
         None => None,
     };
-    let modulus_window_strain = check_pos("modulus_window_strain", spec.modulus_window_strain.unwrap_or(0.01), 0.5, "initial-modulus strain window")?;
+    let modulus_window_strain = check_pos(
+        "modulus_window_strain",
+        spec.modulus_window_strain.unwrap_or(0.01),
+        0.5,
+        "initial-modulus strain window",
+    )?;
     let curve_points = spec.curve_points.unwrap_or(400);
     if !(10..=20_000).contains(&curve_points) {
-        return Err(SpecError::new("curve_points", format!("must be in [10, 20000], got {curve_points}")));
+        return Err(SpecError::new(
+            "curve_points",
+            format!("must be in [10, 20000], got {curve_points}"),
+        ));
     }
     let snapshots = spec.snapshots.unwrap_or(6);
     if snapshots > 20 {
-        return Err(SpecError::new("snapshots", format!("must be at most 20, got {snapshots}")));
+        return Err(SpecError::new(
+            "snapshots",
+            format!("must be at most 20, got {snapshots}"),
+        ));
     }
 
     let p = &spec.pvb;
-    check_pos("pvb.emod_mpa", p.emod_mpa, 1e5, "PVB effective modulus (MPa)")?;
+    check_pos(
+        "pvb.emod_mpa",
+        p.emod_mpa,
+        1e5,
+        "PVB effective modulus (MPa)",
+    )?;
     check_pos("pvb.kratio", p.kratio, 1e4, "stiffness ratio")?;
-    check_pos("pvb.tensile_strength_mpa", p.tensile_strength_mpa, 1e5, "tensile strength (MPa)")?;
+    check_pos(
+        "pvb.tensile_strength_mpa",
+        p.tensile_strength_mpa,
+        1e5,
+        "tensile strength (MPa)",
+    )?;
     check_pos("pvb.cohesion_mpa", p.cohesion_mpa, 1e6, "cohesion (MPa)")?;
-    check("pvb.friction_angle_deg", p.friction_angle_deg, 0.0, 89.0, "friction angle (deg)")?;
-    check("pvb.soft_factor", p.soft_factor, 0.0, 1e4, "softening factor")?;
-    check("pvb.cut_factor", p.cut_factor, 0.0, 1.0, "softening cut factor")?;
-    check("pvb.moment_factor", p.moment_factor, 0.0, 1.0, "moment-contribution factor")?;
-    check("pvb.friction", p.friction, 0.0, 10.0, "friction coefficient")?;
-    check_pos("pvb.density_kg_m3", p.density_kg_m3, 1e5, "density (kg/m^3)")?;
+    check(
+        "pvb.friction_angle_deg",
+        p.friction_angle_deg,
+        0.0,
+        89.0,
+        "friction angle (deg)",
+    )?;
+    check(
+        "pvb.soft_factor",
+        p.soft_factor,
+        0.0,
+        1e4,
+        "softening factor",
+    )?;
+    check(
+        "pvb.cut_factor",
+        p.cut_factor,
+        0.0,
+        1.0,
+        "softening cut factor",
+    )?;
+    check(
+        "pvb.moment_factor",
+        p.moment_factor,
+        0.0,
+        1.0,
+        "moment-contribution factor",
+    )?;
+    check(
+        "pvb.friction",
+        p.friction,
+        0.0,
+        10.0,
+        "friction coefficient",
+    )?;
+    check_pos(
+        "pvb.density_kg_m3",
+        p.density_kg_m3,
+        1e5,
+        "density (kg/m^3)",
+    )?;
     check("pvb.porosity", p.porosity, 0.10, 0.5, "target porosity")?;
     let i = &spec.interface;
-    check_pos("interface.kn_n_mm3", i.kn_n_mm3, 1e7, "normal stiffness (N/mm^3)")?;
-    check_pos("interface.ks_n_mm3", i.ks_n_mm3, 1e7, "shear stiffness (N/mm^3)")?;
-    check_pos("interface.tensile_strength_mpa", i.tensile_strength_mpa, 1e5, "tensile strength (MPa)")?;
-    check_pos("interface.cohesion_mpa", i.cohesion_mpa, 1e5, "cohesion (MPa)")?;
-    check("interface.friction_angle_deg", i.friction_angle_deg, 0.0, 89.0, "friction angle (deg)")?;
-    check("interface.friction", i.friction, 0.0, 10.0, "friction coefficient")?;
+    check_pos(
+        "interface.kn_n_mm3",
+        i.kn_n_mm3,
+        1e7,
+        "normal stiffness (N/mm^3)",
+    )?;
+    check_pos(
+        "interface.ks_n_mm3",
+        i.ks_n_mm3,
+        1e7,
+        "shear stiffness (N/mm^3)",
+    )?;
+    check_pos(
+        "interface.tensile_strength_mpa",
+        i.tensile_strength_mpa,
+        1e5,
+        "tensile strength (MPa)",
+    )?;
+    check_pos(
+        "interface.cohesion_mpa",
+        i.cohesion_mpa,
+        1e5,
+        "cohesion (MPa)",
+    )?;
+    check(
+        "interface.friction_angle_deg",
+        i.friction_angle_deg,
+        0.0,
+        89.0,
+        "friction angle (deg)",
+    )?;
+    check(
+        "interface.friction",
+        i.friction,
+        0.0,
+        10.0,
+        "friction coefficient",
+    )?;
     let g = &spec.glass;
     check_pos("glass.young_mpa", g.young_mpa, 1e7, "Young's modulus (MPa)")?;
-    check("glass.poisson", g.poisson, 0.0, 1.0 / 3.0, "Poisson's ratio (plane-stress hexagonal lattice)")?;
-    check_pos("glass.density_kg_m3", g.density_kg_m3, 1e5, "density (kg/m^3)")?;
-    check_pos("glass.tensile_strength_mpa", g.tensile_strength_mpa, 1e5, "tensile strength (MPa)")?;
+    check(
+        "glass.poisson",
+        g.poisson,
+        0.0,
+        1.0 / 3.0,
+        "Poisson's ratio (plane-stress hexagonal lattice)",
+    )?;
+    check_pos(
+        "glass.density_kg_m3",
+        g.density_kg_m3,
+        1e5,
+        "density (kg/m^3)",
+    )?;
+    check_pos(
+        "glass.tensile_strength_mpa",
+        g.tensile_strength_mpa,
+        1e5,
+        "tensile strength (MPa)",
+    )?;
 
     let effects = resolve_effects(&spec.effects)?;
     let mut glass = g.clone();
@@ -567,7 +770,11 @@ pub fn validate(spec: &JobSpec) -> Result<Plan, SpecError> {
         modulus_window_strain,
         curve_points,
         snapshots,
-        sizes: Sizes { pvb_r_min_mm: rmin, pvb_r_max_mm: rmax, glass_r_mm: glass_r },
+        sizes: Sizes {
+            pvb_r_min_mm: rmin,
+            pvb_r_max_mm: rmax,
+            glass_r_mm: glass_r,
+        },
         pvb: p.clone(),
         interface: i.clone(),
         glass,
@@ -586,19 +793,32 @@ pub fn validate(spec: &JobSpec) -> Result<Plan, SpecError> {
 fn resolve_effects(specs: &[EffectSpec]) -> Result<Vec<EffectPlan>, SpecError> {
     let mut out = Vec::with_capacity(specs.len());
     for (k, e) in specs.iter().enumerate() {
-        let row = registry().iter().find(|r| r.name == e.name).ok_or_else(|| {
-            let names: Vec<&str> = registry().iter().map(|r| r.name).collect();
-            SpecError::new(format!("effects[{k}].name"), format!("unknown effect `{}`; known: {}", e.name, names.join(", ")))
-        })?;
+        let row = registry()
+            .iter()
+            .find(|r| r.name == e.name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = registry().iter().map(|r| r.name).collect();
+                SpecError::new(
+                    format!("effects[{k}].name"),
+                    format!("unknown effect `{}`; known: {}", e.name, names.join(", ")),
+                )
+            })?;
         if out.iter().any(|o: &EffectPlan| o.name == e.name) {
-            return Err(SpecError::new(format!("effects[{k}].name"), format!("effect `{}` given twice", e.name)));
+            return Err(SpecError::new(
+                format!("effects[{k}].name"),
+                format!("effect `{}` given twice", e.name),
+            ));
         }
         for key in e.params.keys() {
             if !row.params.iter().any(|p| p.name == key) {
                 let names: Vec<&str> = row.params.iter().map(|p| p.name).collect();
                 return Err(SpecError::new(
                     format!("effects[{k}].{key}"),
-                    format!("unknown parameter of `{}`; known: {}", e.name, names.join(", ")),
+                    format!(
+                        "unknown parameter of `{}`; known: {}",
+                        e.name,
+                        names.join(", ")
+                    ),
                 ));
             }
         }
@@ -608,7 +828,10 @@ fn resolve_effects(specs: &[EffectSpec]) -> Result<Vec<EffectPlan>, SpecError> {
             check(&format!("effects[{k}].{}", p.name), v, p.min, p.max, p.name)?;
             params.insert(p.name.to_string(), v);
         }
-        out.push(EffectPlan { name: e.name.clone(), params });
+        out.push(EffectPlan {
+            name: e.name.clone(),
+            params,
+        });
     }
     Ok(out)
 }
@@ -646,11 +869,17 @@ mod tests {
         assert_eq!(e.field, "pvb.bogus");
         let e = parse_spec(&json!({"test": "tct", "pvb": {"emod_mpa": -1}})).unwrap_err();
         assert_eq!(e.field, "pvb.emod_mpa");
-        let e = parse_spec(&json!({"test": "tct", "length_mm": 1900, "width_mm": 40, "interlayer_mm": 40})).unwrap_err();
+        let e = parse_spec(
+            &json!({"test": "tct", "length_mm": 1900, "width_mm": 40, "interlayer_mm": 40}),
+        )
+        .unwrap_err();
         assert_eq!(e.field, "length_mm");
-        let e = parse_spec(&json!({"test": "tct", "effects": [{"name": "edge_debond", "nope_mm": 1}]})).unwrap_err();
+        let e =
+            parse_spec(&json!({"test": "tct", "effects": [{"name": "edge_debond", "nope_mm": 1}]}))
+                .unwrap_err();
         assert_eq!(e.field, "effects[0].nope_mm");
-        let e = parse_spec(&json!({"test": "tct", "effects": [{"name": "unheard_of"}]})).unwrap_err();
+        let e =
+            parse_spec(&json!({"test": "tct", "effects": [{"name": "unheard_of"}]})).unwrap_err();
         assert_eq!(e.field, "effects[0].name");
     }
 

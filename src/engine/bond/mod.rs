@@ -80,8 +80,18 @@ pub struct LawOut {
 }
 
 impl LawOut {
-    pub const BROKEN_T: LawOut = LawOut { t: 0.0, fs: 0.0, m: 0.0, state: BROKEN_TENSION };
-    pub const BROKEN_S: LawOut = LawOut { t: 0.0, fs: 0.0, m: 0.0, state: BROKEN_SHEAR };
+    pub const BROKEN_T: LawOut = LawOut {
+        t: 0.0,
+        fs: 0.0,
+        m: 0.0,
+        state: BROKEN_TENSION,
+    };
+    pub const BROKEN_S: LawOut = LawOut {
+        t: 0.0,
+        fs: 0.0,
+        m: 0.0,
+        state: BROKEN_SHEAR,
+    };
 }
 
 /// 2D bond geometry (physics-spec 2.1): R = lambda min(R1, R2), A = 2 R t, I = (2/3) R^3 t.

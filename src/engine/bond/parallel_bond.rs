@@ -11,7 +11,14 @@ use super::{BondCore, BondExt, LawOut, INTACT};
 
 /// Advance one parallel bond by one step. `mcf` is the moment-contribution factor beta.
 #[inline(always)]
-pub fn update(core: &BondCore, ext: &mut BondExt, un: f64, dus: f64, theta: f64, mcf: f64) -> LawOut {
+pub fn update(
+    core: &BondCore,
+    ext: &mut BondExt,
+    un: f64,
+    dus: f64,
+    theta: f64,
+    mcf: f64,
+) -> LawOut {
     let t = core.kn_a * un;
     ext.fs -= ext.ks_a * dus;
     let m = ext.kn_i * theta;
@@ -25,7 +32,12 @@ pub fn update(core: &BondCore, ext: &mut BondExt, un: f64, dus: f64, theta: f64,
     if tau >= tau_c {
         return LawOut::BROKEN_S;
     }
-    LawOut { t, fs: ext.fs, m, state: INTACT }
+    LawOut {
+        t,
+        fs: ext.fs,
+        m,
+        state: INTACT,
+    }
 }
 
 #[cfg(test)]
@@ -36,7 +48,13 @@ mod tests {
     /// Table 2 glass-PVB bond between a 0.25 mm glass disk and a 0.115 mm PVB disk, t = 40 mm.
     fn table2() -> (BondCore, BondExt) {
         let (rbar, area, inertia) = bond_section(0.25, 0.115, 1.0, 40.0);
-        let core = BondCore { i: 0, j: 1, d0: 0.365, kn_a: 53.0 * area, brk: 0.0 };
+        let core = BondCore {
+            i: 0,
+            j: 1,
+            d0: 0.365,
+            kn_a: 53.0 * area,
+            brk: 0.0,
+        };
         let ext = crate::engine::bond::with_inverse(BondExt {
             ks_a: 30.0 * area,
             kn_i: 53.0 * inertia,
@@ -71,12 +89,24 @@ mod tests {
         let (core, mut ext) = table2();
         // sigma = kn un  ->  un_f = 8 / 53 mm
         let un_f = 8.0 / 53.0;
-        assert_eq!(update(&core, &mut ext, 0.999 * un_f, 0.0, 0.0, 1.0).state, INTACT);
-        assert_eq!(update(&core, &mut ext, 1.001 * un_f, 0.0, 0.0, 1.0).state, BROKEN_TENSION);
+        assert_eq!(
+            update(&core, &mut ext, 0.999 * un_f, 0.0, 0.0, 1.0).state,
+            INTACT
+        );
+        assert_eq!(
+            update(&core, &mut ext, 1.001 * un_f, 0.0, 0.0, 1.0).state,
+            BROKEN_TENSION
+        );
         // bending adds beta |M| R / I = kn R |theta| to the peripheral stress
         let theta = 0.5 * un_f / 0.115;
-        assert_eq!(update(&core, &mut ext, 0.51 * un_f, 0.0, theta, 1.0).state, BROKEN_TENSION);
-        assert_eq!(update(&core, &mut ext, 0.51 * un_f, 0.0, theta, 0.0).state, INTACT);
+        assert_eq!(
+            update(&core, &mut ext, 0.51 * un_f, 0.0, theta, 1.0).state,
+            BROKEN_TENSION
+        );
+        assert_eq!(
+            update(&core, &mut ext, 0.51 * un_f, 0.0, theta, 0.0).state,
+            INTACT
+        );
     }
 
     #[test]
@@ -89,9 +119,17 @@ mod tests {
             let tau_c = 6.0 - sigma * tan;
             let dus_c = tau_c / 30.0; // tau = ks dus
             let mut ext = ext0;
-            assert_eq!(update(&core, &mut ext, un, 0.99 * dus_c, 0.0, 1.0).state, INTACT, "sigma {sigma}");
+            assert_eq!(
+                update(&core, &mut ext, un, 0.99 * dus_c, 0.0, 1.0).state,
+                INTACT,
+                "sigma {sigma}"
+            );
             let mut ext = ext0;
-            assert_eq!(update(&core, &mut ext, un, 1.01 * dus_c, 0.0, 1.0).state, BROKEN_SHEAR, "sigma {sigma}");
+            assert_eq!(
+                update(&core, &mut ext, un, 1.01 * dus_c, 0.0, 1.0).state,
+                BROKEN_SHEAR,
+                "sigma {sigma}"
+            );
         }
     }
 }

@@ -45,7 +45,15 @@ impl SoftLaw {
 
 /// Advance one soft bond by one step.
 #[inline(always)]
-pub fn update(core: &BondCore, ext: &mut BondExt, state: u8, un: f64, dus: f64, theta: f64, law: &SoftLaw) -> LawOut {
+pub fn update(
+    core: &BondCore,
+    ext: &mut BondExt,
+    state: u8,
+    un: f64,
+    dus: f64,
+    theta: f64,
+    law: &SoftLaw,
+) -> LawOut {
     let kn = core.kn_a * ext.inv_area;
     let mut t_el = core.kn_a * un;
     let mut u = un;
@@ -85,7 +93,12 @@ pub fn update(core: &BondCore, ext: &mut BondExt, state: u8, un: f64, dus: f64, 
     if tau >= coh - (t * ext.inv_area).min(ext.ten) * ext.tan_phi {
         return LawOut::BROKEN_S;
     }
-    LawOut { t, fs: ext.fs, m, state }
+    LawOut {
+        t,
+        fs: ext.fs,
+        m,
+        state,
+    }
 }
 
 #[cfg(test)]
@@ -97,7 +110,13 @@ mod tests {
     fn table1() -> (BondCore, BondExt, f64) {
         let (rbar, area, inertia) = bond_section(0.115, 0.115, 1.0, 1.0);
         let kn = 8.0 / 0.23;
-        let core = BondCore { i: 0, j: 1, d0: 0.23, kn_a: kn * area, brk: 0.0 };
+        let core = BondCore {
+            i: 0,
+            j: 1,
+            d0: 0.23,
+            kn_a: kn * area,
+            brk: 0.0,
+        };
         let ext = crate::engine::bond::with_inverse(BondExt {
             ks_a: kn * area / 14.0,
             kn_i: kn * inertia,
@@ -113,7 +132,13 @@ mod tests {
     }
 
     fn law(mode_b: bool) -> SoftLaw {
-        SoftLaw { soft: 10.0, cut: 0.1, mode_b, mcf: 1.0, maxwell: None }
+        SoftLaw {
+            soft: 10.0,
+            cut: 0.1,
+            mode_b,
+            mcf: 1.0,
+            maxwell: None,
+        }
     }
 
     #[test]
@@ -132,7 +157,7 @@ mod tests {
             let uc = 21.0 / kn; // elongation at peak stress
             let s = l.slope(kn);
             let u_cut = uc + (1.0 - 0.1) * 21.0 / s; // sigma_t = gamma sigma_c
-            // peak: stress 21 MPa
+                                                     // peak: stress 21 MPa
             let o = update(&core, &mut ext, INTACT, uc * 1.0000001, 0.0, 0.0, &l);
             assert_eq!(o.state, SOFTENING);
             assert!((o.t / ext.area - 21.0).abs() < 1e-4, "mode_b {mode_b}");
@@ -140,7 +165,11 @@ mod tests {
             let u = uc + 0.5 * (u_cut - uc);
             let o = update(&core, &mut ext, SOFTENING, u, 0.0, 0.0, &l);
             let expect = 21.0 - s * (u - uc);
-            assert!((o.t / ext.area - expect).abs() < 1e-9, "mode_b {mode_b}: {} vs {expect}", o.t / ext.area);
+            assert!(
+                (o.t / ext.area - expect).abs() < 1e-9,
+                "mode_b {mode_b}: {} vs {expect}",
+                o.t / ext.area
+            );
             // unloading follows the secant: half the elongation, half the stress
             let o = update(&core, &mut ext, SOFTENING, 0.5 * u, 0.0, 0.0, &l);
             assert!((o.t / ext.area - 0.5 * expect).abs() < 1e-9);
@@ -167,7 +196,10 @@ mod tests {
     #[test]
     fn no_softening_factor_means_brittle() {
         let (core, mut ext, kn) = table1();
-        let l = SoftLaw { soft: 0.0, ..law(true) };
+        let l = SoftLaw {
+            soft: 0.0,
+            ..law(true)
+        };
         let o = update(&core, &mut ext, INTACT, 1.01 * 21.0 / kn, 0.0, 0.0, &l);
         assert_eq!(o.state, BROKEN_TENSION);
     }
@@ -177,8 +209,11 @@ mod tests {
         let (core, mut ext, _) = table1();
         // step of elongation then hold: h decays by exp(-dt/tau) each step
         let (dt, tau, g) = (1e-3, 1e-2, 2.0);
-        let e = (-dt / tau as f64).exp();
-        let l = SoftLaw { maxwell: Some((e, g * (1.0 - e) / (dt / tau))), ..law(true) };
+        let e = (-dt / tau).exp();
+        let l = SoftLaw {
+            maxwell: Some((e, g * (1.0 - e) / (dt / tau))),
+            ..law(true)
+        };
         let o1 = update(&core, &mut ext, INTACT, 0.01, 0.0, 0.0, &l);
         let o2 = update(&core, &mut ext, INTACT, 0.01, 0.0, 0.0, &l);
         let lin = core.kn_a * 0.01;

@@ -20,7 +20,13 @@ mod tests {
 
     #[test]
     fn linear_then_brittle() {
-        let c = BondCore { i: 0, j: 1, d0: 0.2, kn_a: 100.0, brk: 0.005 * 0.2 };
+        let c = BondCore {
+            i: 0,
+            j: 1,
+            d0: 0.2,
+            kn_a: 100.0,
+            brk: 0.005 * 0.2,
+        };
         assert_eq!(tension(&c, 0.0005), Some(0.05));
         assert_eq!(tension(&c, -0.001), Some(-0.1));
         assert_eq!(tension(&c, 0.00101), None);

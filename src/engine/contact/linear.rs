@@ -41,7 +41,14 @@ mod tests {
     use super::*;
 
     fn c() -> Contact {
-        Contact { i: 0, j: 1, kn: 100.0, ks: 50.0, mu: 0.5, fs: 0.0 }
+        Contact {
+            i: 0,
+            j: 1,
+            kn: 100.0,
+            ks: 50.0,
+            mu: 0.5,
+            fs: 0.0,
+        }
     }
 
     #[test]

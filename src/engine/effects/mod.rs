@@ -40,6 +40,11 @@ pub trait Effect: Send + Sync {
 pub fn build_effects(plans: &[EffectPlan]) -> Vec<Box<dyn Effect>> {
     plans
         .iter()
-        .filter_map(|p| registry().iter().find(|r| r.name == p.name).map(|r| (r.build)(p)))
+        .filter_map(|p| {
+            registry()
+                .iter()
+                .find(|r| r.name == p.name)
+                .map(|r| (r.build)(p))
+        })
         .collect()
 }

@@ -35,7 +35,9 @@ pub struct EffectInfo {
 
 impl std::fmt::Debug for EffectInfo {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("EffectInfo").field("name", &self.name).finish()
+        f.debug_struct("EffectInfo")
+            .field("name", &self.name)
+            .finish()
     }
 }
 

@@ -90,7 +90,12 @@ mod tests {
 
     #[test]
     fn wlf_factor_is_one_at_reference_and_falls_when_warmer() {
-        let t = Temperature { reference_c: 20.0, c1: 8.86, c2_k: 101.6, modulus_slope: 0.5 };
+        let t = Temperature {
+            reference_c: 20.0,
+            c1: 8.86,
+            c2_k: 101.6,
+            modulus_slope: 0.5,
+        };
         assert!((t.stiffness_factor(20.0) - 1.0).abs() < 1e-12);
         // log10 aT at 30 C = -8.86*10/111.6 = -0.7939 ; factor = 10^(-0.397) = 0.401
         assert!((t.stiffness_factor(30.0) - 10f64.powf(-0.5 * 8.86 * 10.0 / 111.6)).abs() < 1e-12);

@@ -54,8 +54,14 @@ pub fn disk_area_in_band(yc: f64, r: f64, y0: f64, y1: f64) -> f64 {
 
 /// Number of disks for a target porosity.
 pub fn count_for(area: f64, porosity: f64, r_min: f64, r_max: f64) -> usize {
-    let r2 = if r_max > r_min { (r_max.powi(3) - r_min.powi(3)) / (3.0 * (r_max - r_min)) } else { r_min * r_min };
-    ((1.0 - porosity) * area / (std::f64::consts::PI * r2)).round().max(1.0) as usize
+    let r2 = if r_max > r_min {
+        (r_max.powi(3) - r_min.powi(3)) / (3.0 * (r_max - r_min))
+    } else {
+        r_min * r_min
+    };
+    ((1.0 - porosity) * area / (std::f64::consts::PI * r2))
+        .round()
+        .max(1.0) as usize
 }
 
 /// Pack disks into `dom`.
@@ -108,7 +114,11 @@ pub fn pack(dom: &Domain, r_min: f64, r_max: f64, porosity: f64, seed: u64) -> P
                 gx[n + o] = ox;
                 gy[n + o] = oy;
             }
-            grid.build(&gx, &gy, 2.0 * r_max.max(dom.obstacles.iter().map(|o| o.2).fold(0.0, f64::max)));
+            grid.build(
+                &gx,
+                &gy,
+                2.0 * r_max.max(dom.obstacles.iter().map(|o| o.2).fold(0.0, f64::max)),
+            );
             ax.fill(0.0);
             ay.fill(0.0);
             max_ov = 0.0;
@@ -144,12 +154,19 @@ pub fn pack(dom: &Domain, r_min: f64, r_max: f64, porosity: f64, seed: u64) -> P
             });
             for k in 0..n {
                 x[k] = (x[k] + omega * ax[k]).clamp(dom.x0 + r[k], dom.x1 - r[k]);
-                y[k] = (y[k] + omega * ay[k]).clamp(dom.y0 + r[k], (dom.y1 - r[k]).max(dom.y0 + r[k]));
+                y[k] =
+                    (y[k] + omega * ay[k]).clamp(dom.y0 + r[k], (dom.y1 - r[k]).max(dom.y0 + r[k]));
             }
         }
     }
     let solid: f64 = r.iter().map(|&ri| std::f64::consts::PI * ri * ri).sum();
-    Packing { x, y, r, porosity: 1.0 - solid / dom.area, max_overlap: max_ov }
+    Packing {
+        x,
+        y,
+        r,
+        porosity: 1.0 - solid / dom.area,
+        max_overlap: max_ov,
+    }
 }
 
 #[cfg(test)]
@@ -166,7 +183,14 @@ mod tests {
 
     #[test]
     fn reaches_the_porosity_and_is_deterministic() {
-        let dom = Domain { x0: 0.0, x1: 6.0, y0: 0.0, y1: 2.0, area: 12.0, obstacles: &[] };
+        let dom = Domain {
+            x0: 0.0,
+            x1: 6.0,
+            y0: 0.0,
+            y1: 2.0,
+            area: 12.0,
+            obstacles: &[],
+        };
         let a = pack(&dom, 0.10, 0.13, 0.18, 5);
         let b = pack(&dom, 0.10, 0.13, 0.18, 5);
         assert_eq!(a.x, b.x);
@@ -175,7 +199,11 @@ mod tests {
         // so it locks in no force - it only has to stay small against the radius
         assert!(a.max_overlap < 0.1, "overlap {}", a.max_overlap);
         assert!(a.r.iter().all(|&r| (0.10..0.13).contains(&r)));
-        assert!(a.x.iter().zip(&a.r).all(|(&x, &r)| x - r >= -1e-12 && x + r <= 6.0 + 1e-12));
+        assert!(a
+            .x
+            .iter()
+            .zip(&a.r)
+            .all(|(&x, &r)| x - r >= -1e-12 && x + r <= 6.0 + 1e-12));
         let c = pack(&dom, 0.10, 0.13, 0.18, 6);
         assert_ne!(a.x, c.x);
     }

@@ -8,13 +8,19 @@
 /// thickness `t` (mm). Requires nu <= 1/3.
 pub fn lattice_stiffness(e: f64, nu: f64, t: f64) -> (f64, f64) {
     let s3 = 3f64.sqrt();
-    (e * t / (s3 * (1.0 - nu)), e * t * (1.0 - 3.0 * nu) / (s3 * (1.0 - nu * nu)))
+    (
+        e * t / (s3 * (1.0 - nu)),
+        e * t * (1.0 - 3.0 * nu) / (s3 * (1.0 - nu * nu)),
+    )
 }
 
 /// Inverse of [`lattice_stiffness`]: (E t, nu).
 pub fn lattice_moduli(kn: f64, ks: f64) -> (f64, f64) {
     let s3 = 3f64.sqrt();
-    (2.0 * s3 * kn * (kn + ks) / (3.0 * kn + ks), (kn - ks) / (3.0 * kn + ks))
+    (
+        2.0 * s3 * kn * (kn + ks) / (3.0 * kn + ks),
+        (kn - ks) / (3.0 * kn + ks),
+    )
 }
 
 /// One disk of a hexagonal block: centre and (row, column) lattice indices.
@@ -30,15 +36,31 @@ pub struct Site {
 /// disks spans the length (`r_nominal` is the target radius). Rows start at `y_first` (centre of
 /// the first row) and advance by `dir * sqrt(3) r`; odd rows are shifted by r and hold one disk
 /// fewer. Returns the sites and the radius used.
-pub fn block(xa: f64, xb: f64, y_first: f64, dir: f64, rows: usize, r_nominal: f64) -> (Vec<Site>, f64) {
+pub fn block(
+    xa: f64,
+    xb: f64,
+    y_first: f64,
+    dir: f64,
+    rows: usize,
+    r_nominal: f64,
+) -> (Vec<Site>, f64) {
     let n = (((xb - xa) / (2.0 * r_nominal)).round() as usize).max(1);
     let r = (xb - xa) / (2.0 * n as f64);
     let mut sites = Vec::with_capacity(n * rows);
     for row in 0..rows {
         let shift = if row % 2 == 1 { r } else { 0.0 };
-        let cols = if row % 2 == 1 { n.saturating_sub(1).max(1) } else { n };
+        let cols = if row % 2 == 1 {
+            n.saturating_sub(1).max(1)
+        } else {
+            n
+        };
         for col in 0..cols {
-            sites.push(Site { x: xa + r + shift + 2.0 * r * col as f64, y: y_first + dir * row as f64 * 3f64.sqrt() * r, row, col });
+            sites.push(Site {
+                x: xa + r + shift + 2.0 * r * col as f64,
+                y: y_first + dir * row as f64 * 3f64.sqrt() * r,
+                row,
+                col,
+            });
         }
     }
     (sites, r)

@@ -23,7 +23,9 @@ use super::materials::{self, BOND_GAP};
 use super::Specimen;
 use crate::engine::contact::neighbor::Grid;
 use crate::engine::packing::{expansive, hex};
-use crate::engine::world::{self, Body, Law, World, DYNAMIC, FIXED, GLASS, NO_BODY, NO_SHEET, PULLED, PVB};
+use crate::engine::world::{
+    self, Body, Law, World, DYNAMIC, FIXED, GLASS, NO_BODY, NO_SHEET, PULLED, PVB,
+};
 use crate::engine::EngineError;
 use crate::spec::{Adhesion, GlassModel, Plan};
 
@@ -67,9 +69,14 @@ pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError
             let rg = (xb - xa) / (2.0 * ncol as f64);
             let rows = hex::rows_for(hg, rg);
             // interface row first: bottom sheet grows downwards from y = -r, top upwards from t_i + r
-            let (y0, dir) = if sheet == 0 { (-rg, -1.0) } else { (ti + rg, 1.0) };
+            let (y0, dir) = if sheet == 0 {
+                (-rg, -1.0)
+            } else {
+                (ti + rg, 1.0)
+            };
             let (sites, _) = hex::block(xa, xb, y0, dir, rows, rg_nom);
-            let (m_disk, i_disk) = materials::disk_mass(rg, plan.glass.density_kg_m3, plan.mass_scale, t);
+            let (m_disk, i_disk) =
+                materials::disk_mass(rg, plan.glass.density_kg_m3, plan.mass_scale, t);
             let body = if rigid {
                 // physical mass: a rigid fragment never limits the time step, so it is not scaled
                 let m = plan.glass.density_kg_m3 * materials::KG_M3 * (xb - xa) * hg * t;
@@ -92,11 +99,21 @@ pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError
             let crack_right = f < nfrag - 1;
             let mut index = vec![u32::MAX; sites.len()];
             for (s, site) in sites.iter().enumerate() {
-                let near_crack = (crack_left && site.x - xa < 2.5 * rg) || (crack_right && xb - site.x < 2.5 * rg);
+                let near_crack = (crack_left && site.x - xa < 2.5 * rg)
+                    || (crack_right && xb - site.x < 2.5 * rg);
                 if rigid && site.row != 0 && !near_crack {
                     continue;
                 }
-                let k = w.p.push(site.x, site.y, rg, m_disk, i_disk, GLASS, if rigid { DYNAMIC } else { kin }, sheet);
+                let k = w.p.push(
+                    site.x,
+                    site.y,
+                    rg,
+                    m_disk,
+                    i_disk,
+                    GLASS,
+                    if rigid { DYNAMIC } else { kin },
+                    sheet,
+                );
                 index[s] = k;
                 if site.row == 0 {
                     obstacles.push((site.x, site.y, rg));
@@ -119,9 +136,25 @@ pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError
     // the PVB fills the space between the bumpy glass surfaces: the band between the interface
     // rows' centres minus the glass inside it (so the porosity is the true void fraction)
     let (y0, y1) = (-rmax_g, ti + rmax_g);
-    let glass_in_band: f64 = obstacles.iter().map(|&(_, yc, r)| expansive::disk_area_in_band(yc, r, y0, y1)).sum();
-    let dom = expansive::Domain { x0: 0.0, x1: len, y0, y1, area: len * (y1 - y0) - glass_in_band, obstacles: &obstacles };
-    let pk = expansive::pack(&dom, plan.sizes.pvb_r_min_mm, plan.sizes.pvb_r_max_mm, plan.pvb.porosity, plan.seed);
+    let glass_in_band: f64 = obstacles
+        .iter()
+        .map(|&(_, yc, r)| expansive::disk_area_in_band(yc, r, y0, y1))
+        .sum();
+    let dom = expansive::Domain {
+        x0: 0.0,
+        x1: len,
+        y0,
+        y1,
+        area: len * (y1 - y0) - glass_in_band,
+        obstacles: &obstacles,
+    };
+    let pk = expansive::pack(
+        &dom,
+        plan.sizes.pvb_r_min_mm,
+        plan.sizes.pvb_r_max_mm,
+        plan.pvb.porosity,
+        plan.seed,
+    );
     for k in 0..pk.x.len() {
         let (m, i) = materials::disk_mass(pk.r[k], plan.pvb.density_kg_m3, plan.mass_scale, t);
         w.p.push(pk.x[k], pk.y[k], pk.r[k], m, i, PVB, DYNAMIC, NO_SHEET);
@@ -166,7 +199,9 @@ pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError
             }
             (GLASS, PVB) | (PVB, GLASS) => {
                 let (c, e) = match plan.adhesion {
-                    Adhesion::Calibrated => materials::adhesion_bond(plan, i as u32, j as u32, ri, rj, d, t),
+                    Adhesion::Calibrated => {
+                        materials::adhesion_bond(plan, i as u32, j as u32, ri, rj, d, t)
+                    }
                     Adhesion::SharedNodes => {
                         // rigid: already a node of its fragment; bonded: one unbreakable link
                         let (g, pv) = if w.p.mat[i] == GLASS { (i, j) } else { (j, i) };
@@ -185,7 +220,11 @@ pub fn build(plan: &Plan, cracks: [Vec<f64>; 2]) -> Result<Specimen, EngineError
     w.finalize();
     Ok(Specimen {
         world: w,
-        measure: super::Measure::Laminate { l0: len, b: t, t_i: ti },
+        measure: super::Measure::Laminate {
+            l0: len,
+            b: t,
+            t_i: ti,
+        },
         pvb_porosity: pk.porosity,
         pvb_coordination: coord as f64 / n_pvb.max(1) as f64,
     })

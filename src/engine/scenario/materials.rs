@@ -25,11 +25,25 @@ fn section(r1: f64, r2: f64, t: f64) -> (f64, f64, f64) {
 }
 
 /// PVB-PVB soft bond at rest distance `d`.
-pub fn soft_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64) -> (BondCore, BondExt) {
+pub fn soft_bond(
+    plan: &Plan,
+    i: u32,
+    j: u32,
+    r1: f64,
+    r2: f64,
+    d: f64,
+    t: f64,
+) -> (BondCore, BondExt) {
     let p = &plan.pvb;
     let (rbar, area, inertia) = section(r1, r2, t);
     let kn = p.emod_mpa / (r1 + r2);
-    let core = BondCore { i, j, d0: d, kn_a: kn * area, brk: 0.0 };
+    let core = BondCore {
+        i,
+        j,
+        d0: d,
+        kn_a: kn * area,
+        brk: 0.0,
+    };
     let ext = with_inverse(BondExt {
         ks_a: kn * area / p.kratio,
         kn_i: kn * inertia,
@@ -45,10 +59,24 @@ pub fn soft_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64) 
 }
 
 /// Glass-PVB adhesion bond (calibrated, Table 2).
-pub fn adhesion_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64) -> (BondCore, BondExt) {
+pub fn adhesion_bond(
+    plan: &Plan,
+    i: u32,
+    j: u32,
+    r1: f64,
+    r2: f64,
+    d: f64,
+    t: f64,
+) -> (BondCore, BondExt) {
     let s = &plan.interface;
     let (rbar, area, inertia) = section(r1, r2, t);
-    let core = BondCore { i, j, d0: d, kn_a: s.kn_n_mm3 * area, brk: 0.0 };
+    let core = BondCore {
+        i,
+        j,
+        d0: d,
+        kn_a: s.kn_n_mm3 * area,
+        brk: 0.0,
+    };
     let ext = with_inverse(BondExt {
         ks_a: s.ks_n_mm3 * area,
         kn_i: s.kn_n_mm3 * inertia,
@@ -64,12 +92,32 @@ pub fn adhesion_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f
 }
 
 /// Glass-glass bond with the lattice stiffness; `unbreakable` for shared-node glass-PVB links.
-pub fn glass_bond(plan: &Plan, i: u32, j: u32, r1: f64, r2: f64, d: f64, t: f64, unbreakable: bool) -> (BondCore, BondExt) {
+#[allow(clippy::too_many_arguments)] // the pair, its radii and distance, thickness, and the kind
+pub fn glass_bond(
+    plan: &Plan,
+    i: u32,
+    j: u32,
+    r1: f64,
+    r2: f64,
+    d: f64,
+    t: f64,
+    unbreakable: bool,
+) -> (BondCore, BondExt) {
     let g = &plan.glass;
     let (kn_a, ks_a) = lattice_stiffness(g.young_mpa, g.poisson, t);
     let (rbar, area, inertia) = section(r1, r2, t);
-    let strength = if unbreakable { f64::INFINITY } else { g.tensile_strength_mpa };
-    let core = BondCore { i, j, d0: d, kn_a, brk: 0.0 };
+    let strength = if unbreakable {
+        f64::INFINITY
+    } else {
+        g.tensile_strength_mpa
+    };
+    let core = BondCore {
+        i,
+        j,
+        d0: d,
+        kn_a,
+        brk: 0.0,
+    };
     let ext = with_inverse(BondExt {
         ks_a,
         kn_i: kn_a / area * inertia,
@@ -107,7 +155,11 @@ pub fn contact_model(plan: &Plan, t: f64) -> ContactModel {
         int_ks: plan.interface.ks_n_mm3,
         int_mu: plan.interface.friction,
         // the paper disables glass-glass contact; the `glass_contact` flag or effect enables it
-        glass: if plan.glass_contact { Some((kn, ks, 0.7)) } else { None },
+        glass: if plan.glass_contact {
+            Some((kn, ks, 0.7))
+        } else {
+            None
+        },
         strip_kn: None,
     }
 }

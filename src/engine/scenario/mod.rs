@@ -18,7 +18,13 @@ pub enum Measure {
     /// Equivalent stress F / (b t_i), nominal strain displacement / L0.
     Laminate { l0: f64, b: f64, t_i: f64 },
     /// True stress F w0 / (w^2 t), true strain ln((L0 + u) / L0); w measured at mid-gauge.
-    Ut { l0: f64, t: f64, w0: f64, x_left: f64, band: f64 },
+    Ut {
+        l0: f64,
+        t: f64,
+        w0: f64,
+        x_left: f64,
+        band: f64,
+    },
 }
 
 impl Measure {
@@ -32,7 +38,13 @@ impl Measure {
     pub fn stress(&self, w: &World, force: f64) -> f64 {
         match *self {
             Measure::Laminate { b, t_i, .. } => force / (b * t_i),
-            Measure::Ut { l0, t, w0, x_left, band } => {
+            Measure::Ut {
+                l0,
+                t,
+                w0,
+                x_left,
+                band,
+            } => {
                 // a torn strip has no width at mid-gauge: the floor keeps the stress finite (and
                 // the force is then near zero anyway)
                 let wc = ut::mid_width(w, x_left, l0, band).max(band);

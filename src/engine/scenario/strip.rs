@@ -66,7 +66,8 @@ pub fn build(n_target: usize, steps: u64, variant: StripVariant) -> (World, Stri
             } else {
                 DYNAMIC
             };
-            let k = w.p.push(x, j as f64 * sq3 * r, r, mass, inertia, 0, kin, NO_SHEET) as usize;
+            let k =
+                w.p.push(x, j as f64 * sq3 * r, r, mass, inertia, 0, kin, NO_SHEET) as usize;
             if kin == DYNAMIC {
                 w.p.vx[k] = v * x / l0;
             }
@@ -76,9 +77,18 @@ pub fn build(n_target: usize, steps: u64, variant: StripVariant) -> (World, Stri
     let add = |w: &mut World, a: u32, b: u32| {
         let (pa, pb) = (a as usize, b as usize);
         let d = ((w.p.x[pb] - w.p.x[pa]).powi(2) + (w.p.y[pb] - w.p.y[pa]).powi(2)).sqrt();
-        let core = BondCore { i: a, j: b, d0: d, kn_a: KN_N_MM, brk: EPS_C * d };
+        let core = BondCore {
+            i: a,
+            j: b,
+            d0: d,
+            kn_a: KN_N_MM,
+            brk: EPS_C * d,
+        };
         match variant {
-            StripVariant::Spring => w.bonds.push(Law::Spring, world::STRIP, core, BondExt::default()),
+            StripVariant::Spring => {
+                w.bonds
+                    .push(Law::Spring, world::STRIP, core, BondExt::default())
+            }
             StripVariant::Rotational => {
                 let ks = KS_RATIO * KN_N_MM;
                 let ext = crate::engine::bond::with_inverse(BondExt {
@@ -125,7 +135,17 @@ pub fn build(n_target: usize, steps: u64, variant: StripVariant) -> (World, Stri
     let bonds = w.bonds.len();
     w.finalize();
     w.prepare(DT_S);
-    (w, StripSetup { nx, ny, particles: nx * ny, bonds, l0_mm: l0, v_pull_mm_s: v })
+    (
+        w,
+        StripSetup {
+            nx,
+            ny,
+            particles: nx * ny,
+            bonds,
+            l0_mm: l0,
+            v_pull_mm_s: v,
+        },
+    )
 }
 
 #[cfg(test)]
@@ -135,7 +155,11 @@ mod tests {
     #[test]
     fn same_lattice_as_the_peers() {
         // strip_common.py: 1992 (83x24) / 8016 (167x48) / 31968 (333x96) with 5763 / 23619 / 95047 bonds
-        for (n, nx, ny, nb) in [(2000, 83, 24, 5763), (8000, 167, 48, 23619), (32000, 333, 96, 95047)] {
+        for (n, nx, ny, nb) in [
+            (2000, 83, 24, 5763),
+            (8000, 167, 48, 23619),
+            (32000, 333, 96, 95047),
+        ] {
             assert_eq!(dims(n), (nx, ny));
             let (_, s) = build(n, 20000, StripVariant::Spring);
             assert_eq!((s.particles, s.bonds), (nx * ny, nb));

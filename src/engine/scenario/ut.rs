@@ -23,7 +23,14 @@ pub fn build(plan: &Plan) -> Result<Specimen, EngineError> {
     w.soft_law = Some(materials::soft_law(plan));
     w.cm = materials::contact_model(plan, t);
     w.damping = plan.damping;
-    let dom = expansive::Domain { x0: 0.0, x1: len, y0: 0.0, y1: wid, area: len * wid, obstacles: &[] };
+    let dom = expansive::Domain {
+        x0: 0.0,
+        x1: len,
+        y0: 0.0,
+        y1: wid,
+        area: len * wid,
+        obstacles: &[],
+    };
     let pk = expansive::pack(&dom, rmin, rmax, plan.pvb.porosity, plan.seed);
     for k in 0..pk.x.len() {
         let (m, i) = materials::disk_mass(pk.r[k], plan.pvb.density_kg_m3, plan.mass_scale, t);
@@ -52,7 +59,13 @@ pub fn build(plan: &Plan) -> Result<Specimen, EngineError> {
     w.finalize();
     Ok(Specimen {
         world: w,
-        measure: Measure::Ut { l0, t, w0: wid, x_left: band, band },
+        measure: Measure::Ut {
+            l0,
+            t,
+            w0: wid,
+            x_left: band,
+            band,
+        },
         pvb_porosity: pk.porosity,
         pvb_coordination: coord as f64 / n.max(1) as f64,
     })
