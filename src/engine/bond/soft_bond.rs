@@ -208,7 +208,7 @@ mod tests {
     fn maxwell_branch_relaxes() {
         let (core, mut ext, _) = table1();
         // step of elongation then hold: h decays by exp(-dt/tau) each step
-        let (dt, tau, g) = (1e-3, 1e-2, 2.0);
+        let (dt, tau, g): (f64, f64, f64) = (1e-3, 1e-2, 2.0);
         let e = (-dt / tau).exp();
         let l = SoftLaw {
             maxwell: Some((e, g * (1.0 - e) / (dt / tau))),
