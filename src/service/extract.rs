@@ -36,17 +36,22 @@ impl<S: Send + Sync> FromRequest<S> for JsonBody {
                 "empty request body; expected a JSON object",
             ));
         }
-        serde_json::from_slice(&bytes).map(JsonBody).map_err(|e| {
-            ApiError::bad_request(
-                "malformed_json",
-                format!(
-                    "malformed JSON at line {}, column {}: {e}",
-                    e.line(),
-                    e.column()
-                ),
-            )
-        })
+        serde_json::from_slice(&bytes)
+            .map(JsonBody)
+            .map_err(malformed_json)
     }
+}
+
+/// 400 for a body that is not JSON, naming line and column.
+pub fn malformed_json(e: serde_json::Error) -> ApiError {
+    ApiError::bad_request(
+        "malformed_json",
+        format!(
+            "malformed JSON at line {}, column {}: {e}",
+            e.line(),
+            e.column()
+        ),
+    )
 }
 
 /// A numeric id from the last path segment (`/api/jobs/{id}`); anything else is an unknown id.

@@ -199,16 +199,7 @@ async fn post_measurement(
         if body.iter().all(u8::is_ascii_whitespace) {
             return Err(ApiError::bad_request("malformed_json", "empty request body; expected JSON {name, conditions, csv|columns} or a CSV body with Content-Type text/csv"));
         }
-        let v: Value = serde_json::from_slice(&body).map_err(|e| {
-            ApiError::bad_request(
-                "malformed_json",
-                format!(
-                    "malformed JSON at line {}, column {}: {e}",
-                    e.line(),
-                    e.column()
-                ),
-            )
-        })?;
+        let v: Value = serde_json::from_slice(&body).map_err(super::extract::malformed_json)?;
         measurement::parse_upload_json(&v).map_err(meas_err)?
     };
     let summary = json!({"name": m.name, "kind": m.kind, "x_name": m.x_name, "y_name": m.y_name, "points": m.x.len(), "uncertainty_source": m.uncertainty_source, "conditions": m.conditions});

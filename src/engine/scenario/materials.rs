@@ -24,6 +24,45 @@ fn section(r1: f64, r2: f64, t: f64) -> (f64, f64, f64) {
     bond_section(r1, r2, 1.0, t)
 }
 
+/// Stiffness and strength of one bond, the part that differs between materials.
+struct Props {
+    kn_a: f64,
+    ks_a: f64,
+    kn_i: f64,
+    ten: f64,
+    coh: f64,
+    tan_phi: f64,
+}
+
+/// Assemble a bond at rest distance `d` with section (rbar, area, inertia).
+fn assemble(
+    i: u32,
+    j: u32,
+    d: f64,
+    (rbar, area, inertia): (f64, f64, f64),
+    p: Props,
+) -> (BondCore, BondExt) {
+    let core = BondCore {
+        i,
+        j,
+        d0: d,
+        kn_a: p.kn_a,
+        brk: 0.0,
+    };
+    let ext = with_inverse(BondExt {
+        ks_a: p.ks_a,
+        kn_i: p.kn_i,
+        area,
+        rbar_over_i: rbar / inertia,
+        rbar,
+        ten: p.ten,
+        coh: p.coh,
+        tan_phi: p.tan_phi,
+        ..Default::default()
+    });
+    (core, ext)
+}
+
 /// PVB-PVB soft bond at rest distance `d`.
 pub fn soft_bond(
     plan: &Plan,
@@ -35,27 +74,17 @@ pub fn soft_bond(
     t: f64,
 ) -> (BondCore, BondExt) {
     let p = &plan.pvb;
-    let (rbar, area, inertia) = section(r1, r2, t);
+    let sec @ (_, area, inertia) = section(r1, r2, t);
     let kn = p.emod_mpa / (r1 + r2);
-    let core = BondCore {
-        i,
-        j,
-        d0: d,
+    let props = Props {
         kn_a: kn * area,
-        brk: 0.0,
-    };
-    let ext = with_inverse(BondExt {
         ks_a: kn * area / p.kratio,
         kn_i: kn * inertia,
-        area,
-        rbar_over_i: rbar / inertia,
-        rbar,
         ten: p.tensile_strength_mpa,
         coh: p.cohesion_mpa,
         tan_phi: p.friction_angle_deg.to_radians().tan(),
-        ..Default::default()
-    });
-    (core, ext)
+    };
+    assemble(i, j, d, sec, props)
 }
 
 /// Glass-PVB adhesion bond (calibrated, Table 2).
@@ -69,26 +98,16 @@ pub fn adhesion_bond(
     t: f64,
 ) -> (BondCore, BondExt) {
     let s = &plan.interface;
-    let (rbar, area, inertia) = section(r1, r2, t);
-    let core = BondCore {
-        i,
-        j,
-        d0: d,
+    let sec @ (_, area, inertia) = section(r1, r2, t);
+    let props = Props {
         kn_a: s.kn_n_mm3 * area,
-        brk: 0.0,
-    };
-    let ext = with_inverse(BondExt {
         ks_a: s.ks_n_mm3 * area,
         kn_i: s.kn_n_mm3 * inertia,
-        area,
-        rbar_over_i: rbar / inertia,
-        rbar,
         ten: s.tensile_strength_mpa,
         coh: s.cohesion_mpa,
         tan_phi: s.friction_angle_deg.to_radians().tan(),
-        ..Default::default()
-    });
-    (core, ext)
+    };
+    assemble(i, j, d, sec, props)
 }
 
 /// Glass-glass bond with the lattice stiffness; `unbreakable` for shared-node glass-PVB links.
@@ -105,32 +124,22 @@ pub fn glass_bond(
 ) -> (BondCore, BondExt) {
     let g = &plan.glass;
     let (kn_a, ks_a) = lattice_stiffness(g.young_mpa, g.poisson, t);
-    let (rbar, area, inertia) = section(r1, r2, t);
+    let sec @ (_, area, inertia) = section(r1, r2, t);
     let strength = if unbreakable {
         f64::INFINITY
     } else {
         g.tensile_strength_mpa
     };
-    let core = BondCore {
-        i,
-        j,
-        d0: d,
+    // glass cohesion is not given by the paper: taken equal to the tensile strength
+    let props = Props {
         kn_a,
-        brk: 0.0,
-    };
-    let ext = with_inverse(BondExt {
         ks_a,
         kn_i: kn_a / area * inertia,
-        area,
-        rbar_over_i: rbar / inertia,
-        rbar,
         ten: strength,
-        // glass cohesion is not given by the paper: taken equal to the tensile strength
         coh: strength,
         tan_phi: 0.0,
-        ..Default::default()
-    });
-    (core, ext)
+    };
+    assemble(i, j, d, sec, props)
 }
 
 /// The soft-bond law shared by all PVB bonds.
