@@ -30,12 +30,12 @@ fn tct_steady_delamination_force_is_about_300_n_and_mass_scaling_converged() {
     );
     assert_eq!(a.metrics.failure_mode, FailureMode::Delamination);
     assert!(a.metrics.plateau_force_n.is_some(), "TCT shows a plateau");
-    let b = sim(json!({"test": "tct", "snapshots": 0, "mass_scale": 50}));
+    let b = sim(json!({"test": "tct", "snapshots": 0, "mass_scale": 80}));
     let fb = steady_force(&b);
     let change = (fa - fb).abs() / fb;
     assert!(
         change < 0.03,
-        "mass scale 100 -> 50 changes the steady force {fa:.1} -> {fb:.1} N ({:.1} %)",
+        "mass scale 160 -> 80 changes the steady force {fa:.1} -> {fb:.1} N ({:.1} %)",
         100.0 * change
     );
 }

@@ -125,8 +125,10 @@ pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError
             }
             let mean = recent.iter().sum::<f64>() / recent.len() as f64;
             peak_smooth = peak_smooth.max(mean);
-            // stop early once the load has stayed below 5 % of its peak for 2 % of the run
-            if peak_smooth > 0.0 && mean < 0.05 * peak_smooth {
+            // stop early once the load has stayed below 5 % of its peak for 2 % of the run; not in
+            // the first 10 %, where a start-up transient (e.g. free PVB over a debonded zone
+            // settling) can dip below a still tiny peak
+            if peak_smooth > 0.0 && mean < 0.05 * peak_smooth && d > 0.1 * plan.displacement_mm {
                 let since = *below_since.get_or_insert(d);
                 if d - since > 0.02 * plan.displacement_mm {
                     stop_reason = "failure";

@@ -261,8 +261,10 @@ pub struct JobSpec {
     /// Test temperature, degC (a test condition; only the `temperature` effect reads it). Default 20.
     #[serde(default)]
     pub temperature_c: Option<f64>,
-    /// Density (mass) scaling factor s >= 1 for quasi-static runs (time step grows as sqrt(s)).
-    /// Default 100.
+    /// Density (mass) scaling factor s >= 1 of the disks for quasi-static runs (time step grows
+    /// as sqrt(s); rigid glass fragments keep their physical mass). Default 160: the PVB time
+    /// step then meets the fragments' own limit, and halving it changes initial modulus, peak
+    /// and plateau by < 1 % (README, Performance).
     #[serde(default)]
     pub mass_scale: Option<f64>,
     /// Local (non-viscous) damping coefficient alpha, 0..1. Default 0.7.
@@ -579,7 +581,7 @@ pub fn validate(spec: &JobSpec) -> Result<Plan, SpecError> {
     )?;
     let mass_scale = check(
         "mass_scale",
-        spec.mass_scale.unwrap_or(100.0),
+        spec.mass_scale.unwrap_or(160.0),
         1.0,
         1.0e8,
         "mass scaling factor",
