@@ -305,3 +305,48 @@ fn energy_is_conserved_without_damping() {
     }
     assert!(worst < 0.005, "energy drift {:.3} %", 100.0 * worst);
 }
+
+/// Drift-corrected Verlet list (`contact/drift.rs`): stepping with the list rebuilt only when a
+/// particle strays half a skin from the monotone drift gives bit-identical trajectories to
+/// rebuilding it every step - so no contact is ever missed, also once bonds break and free
+/// pairs - while, before the first breaks, it rebuilds far less often than the plain "moved half
+/// a skin" test (which the pulled grip alone triggers every few dozen steps).
+#[test]
+fn drift_corrected_verlet_list_misses_no_contact() {
+    use fraglam::engine::scenario;
+    use fraglam::spec::parse_spec;
+    let plan = parse_spec(&serde_json::json!({
+        "test": "mtct", "resolution": "coarse", "n50": 45, "cracks": "offset",
+        "adhesion": "calibrated", "snapshots": 0
+    }))
+    .unwrap();
+    let mut a = scenario::build(&plan).unwrap().world;
+    a.settle_setup();
+    let dt = plan.dt_safety * a.critical_dt();
+    a.prepare(dt);
+    a.grips.speed = plan.speed_mm_s;
+    a.affine_start(plan.speed_mm_s);
+    let mut b = a.clone();
+    let (r0, b0) = (a.rebuilds, a.broken_count);
+    let mut intact = None;
+    for s in 1..=8000u64 {
+        a.step(&[]);
+        b.step(&[]);
+        b.rebuild_neighbours();
+        if intact.is_none() && a.broken_count > b0 {
+            intact = Some((s, a.rebuilds - r0));
+        }
+    }
+    assert_eq!(a.p.x, b.p.x, "trajectories differ: a contact was missed");
+    assert_eq!(a.p.y, b.p.y);
+    assert!(
+        a.broken_count > b0 + 10,
+        "bonds broke (freed pairs exercised)"
+    );
+    let (s, drift) = intact.unwrap();
+    let plain = (plan.speed_mm_s * dt * s as f64 / (0.5 * a.skin)) as u64;
+    assert!(
+        s > 500 && drift * 4 < plain,
+        "before the first break (step {s}): {drift} rebuilds vs about {plain} with the plain test"
+    );
+}

@@ -98,15 +98,25 @@ pub fn sweep(quick: bool, threads: usize) -> Result<SweepRun, String> {
         .num_threads(threads.max(1))
         .build()
         .map_err(|e| format!("thread pool: {e}"))?;
+    // Greedy list scheduling, longest expected first: each free thread takes the next case
+    // (`par_bridge` hands items out in order), and cases that usually run the full 50 mm
+    // (calibrated adhesion delaminates, offset cracks before aligned) go before the aligned
+    // shared-node cases that tear early, so no long case starts last and leaves a core idle.
+    let mut order: Vec<usize> = (0..specs.len()).collect();
+    let key = |s: &Value| (s["adhesion"] == "shared_nodes", s["cracks"] == "aligned");
+    order.sort_by_key(|&k| key(&specs[k].1));
     let t = Instant::now();
-    let cases: Result<Vec<CaseRun>, String> = pool.install(|| {
-        specs
-            .into_par_iter()
-            .map(|(l, s)| run_spec(&l, s))
+    let done: Result<Vec<(usize, CaseRun)>, String> = pool.install(|| {
+        order
+            .into_iter()
+            .par_bridge()
+            .map(|k| run_spec(&specs[k].0, specs[k].1.clone()).map(|c| (k, c)))
             .collect()
     });
+    let mut done = done?;
+    done.sort_by_key(|d| d.0);
     Ok(SweepRun {
-        cases: cases?,
+        cases: done.into_iter().map(|d| d.1).collect(),
         threads: threads.max(1),
         wall_s: t.elapsed().as_secs_f64(),
     })
@@ -151,7 +161,7 @@ pub struct ConvergenceRow {
 pub fn convergence(a: &ConvergenceArgs) -> Result<Vec<ConvergenceRow>, String> {
     let base = json!({"test": "mtct", "n50": a.n50, "cracks": a.cracks, "adhesion": a.adhesion,
         "resolution": a.resolution, "displacement_mm": a.displacement_mm});
-    // defaults of the spec (src/spec/mod.rs): dt_safety 0.5, mass_scale 100
+    // the base case takes the spec defaults (src/spec/mod.rs) for dt_safety and mass_scale
     let plan = fraglam::spec::parse_spec(&base).map_err(|e| format!("convergence case: {e}"))?;
     let mut half_dt = base.clone();
     half_dt["dt_safety"] = json!(plan.dt_safety / 2.0);

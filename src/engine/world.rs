@@ -13,6 +13,7 @@
 //!      more than half the skin.
 
 use crate::engine::bond::{self, parallel_bond, soft_bond, spring, BondCore, BondExt, LawOut};
+use crate::engine::contact::drift::DriftFit;
 use crate::engine::contact::linear::{self, Contact};
 use crate::engine::contact::neighbor::Grid;
 use crate::engine::effects::Effect;
@@ -63,6 +64,9 @@ pub struct Particles {
     pub r: Vec<f64>,
     pub m: Vec<f64>,
     pub inertia: Vec<f64>,
+    /// 1 / m and 1 / inertia (0 for massless particles): the integrator multiplies.
+    pub inv_m: Vec<f64>,
+    pub inv_inertia: Vec<f64>,
     pub mat: Vec<u8>,
     pub kin: Vec<u8>,
     /// Glass sheet (0 bottom, 1 top) or NO_SHEET.
@@ -105,6 +109,9 @@ impl Particles {
         self.r.push(r);
         self.m.push(m);
         self.inertia.push(inertia);
+        self.inv_m.push(if m > 0.0 { 1.0 / m } else { 0.0 });
+        self.inv_inertia
+            .push(if inertia > 0.0 { 1.0 / inertia } else { 0.0 });
         self.mat.push(mat);
         self.kin.push(kin);
         self.sheet.push(sheet);
@@ -124,6 +131,8 @@ pub struct Body {
     pub w: f64,
     pub m: f64,
     pub inertia: f64,
+    /// Reference x-velocity for local damping, mm/s (see `World::damp_ref_vx`).
+    pub vx_ref: f64,
     pub fx: f64,
     pub fy: f64,
     pub tq: f64,
@@ -238,6 +247,10 @@ pub struct World {
     pub steps: u64,
     /// Local damping coefficient alpha.
     pub damping: f64,
+    /// Reference x-velocity per particle for local damping, mm/s: the sign test of Cundall
+    /// damping uses the velocity relative to the steady loading field set by `affine_start`
+    /// (empty = absolute velocities).
+    pub damp_ref_vx: Vec<f64>,
     pub grips: Grips,
     /// Crack positions (sheet, x in mm) and the specimen ends (0 and `length`).
     pub cracks: Vec<(u8, f64)>,
@@ -252,6 +265,11 @@ pub struct World {
     pub skin: f64,
     x_ref: Vec<f64>,
     y_ref: Vec<f64>,
+    /// Monotone x-drift per particle (mm/s) and the time of the last rebuild (s): the list is
+    /// checked on displacements relative to this drift (`contact/drift.rs`).
+    drift_vx: Vec<f64>,
+    t_ref: f64,
+    drift_fit: DriftFit,
     rebuild: bool,
     pub rebuilds: u64,
     adj_start: Vec<u32>,
@@ -274,14 +292,15 @@ struct PairKin {
 }
 
 #[inline(always)]
-fn pair_kin(p: &Particles, i: usize, j: usize, dt: f64) -> PairKin {
+fn pair_kin(p: &Particles, i: usize, j: usize, arm_i: f64, dt: f64) -> PairKin {
     let dx = p.x[j] - p.x[i];
     let dy = p.y[j] - p.y[i];
     let d = (dx * dx + dy * dy).sqrt().max(1e-12);
-    let (nx, ny) = (dx / d, dy / d);
-    // contact point splits the centre distance in proportion to the radii, so a rigid rotation
-    // of a stretched pair produces no shear
-    let li = d * p.r[i] / (p.r[i] + p.r[j]);
+    let inv_d = 1.0 / d;
+    let (nx, ny) = (dx * inv_d, dy * inv_d);
+    // contact point splits the centre distance in proportion to the radii (arm_i = Ri / (Ri +
+    // Rj), fixed per pair), so a rigid rotation of a stretched pair produces no shear
+    let li = d * arm_i;
     let lj = d - li;
     let dvx = (p.vx[j] + p.w[j] * lj * ny) - (p.vx[i] - p.w[i] * li * ny);
     let dvy = (p.vy[j] - p.w[j] * lj * nx) - (p.vy[i] + p.w[i] * li * nx);
@@ -308,6 +327,73 @@ fn apply(p: &mut Particles, i: usize, j: usize, k: &PairKin, t: f64, fs: f64, m:
     p.fy[i] -= fyj;
     p.tq[j] += -k.lj * fs - m;
     p.tq[i] += -k.li * fs + m;
+}
+
+/// Force and torque on particle `i` of the current run of bonds, held in registers and stored
+/// once per run. Bonds are sorted by i, so consecutive bonds share i; accumulating `fx[i] +=`
+/// through memory would chain every bond of the run on store-to-load latency. Same additions in
+/// the same order (bit-identical); no bond of the run writes i through j, since j != i.
+struct RunAcc {
+    i: usize,
+    fx: f64,
+    fy: f64,
+    tq: f64,
+}
+
+impl RunAcc {
+    const EMPTY: RunAcc = RunAcc {
+        i: usize::MAX,
+        fx: 0.0,
+        fy: 0.0,
+        tq: 0.0,
+    };
+
+    /// Make `i` the current particle (storing the previous one).
+    #[inline(always)]
+    fn enter(&mut self, p: &mut Particles, i: usize) {
+        if i != self.i {
+            self.flush(p);
+            *self = RunAcc {
+                i,
+                fx: p.fx[i],
+                fy: p.fy[i],
+                tq: p.tq[i],
+            };
+        }
+    }
+
+    #[inline(always)]
+    fn flush(&self, p: &mut Particles) {
+        if self.i != usize::MAX {
+            p.fx[self.i] = self.fx;
+            p.fy[self.i] = self.fy;
+            p.tq[self.i] = self.tq;
+        }
+    }
+
+    /// `apply` with particle i in the accumulator.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn apply(
+        &mut self,
+        p: &mut Particles,
+        i: usize,
+        j: usize,
+        k: &PairKin,
+        t: f64,
+        fs: f64,
+        m: f64,
+    ) {
+        self.enter(p, i);
+        let fxj = -t * k.nx - fs * k.ny;
+        let fyj = -t * k.ny + fs * k.nx;
+        p.fx[j] += fxj;
+        p.fy[j] += fyj;
+        self.fx -= fxj;
+        self.fy -= fyj;
+        p.tq[j] += -k.lj * fs - m;
+        self.tq += -k.li * fs + m;
+    }
 }
 
 impl World {
@@ -346,6 +432,10 @@ impl World {
     /// Call after all particles, bodies and bonds exist, before effects and `prepare`.
     pub fn finalize(&mut self) {
         self.bonds.finalize();
+        for (c, e) in self.bonds.core.iter().zip(self.bonds.ext.iter_mut()) {
+            let (ri, rj) = (self.p.r[c.i as usize], self.p.r[c.j as usize]);
+            e.arm_i = ri / (ri + rj);
+        }
         let n = self.p.len();
         let mut deg = vec![0u32; n + 1];
         for c in &self.bonds.core {
@@ -435,6 +525,7 @@ impl World {
                     ks,
                     mu,
                     fs: 0.0,
+                    arm_i: p.r[i] / (p.r[i] + p.r[j]),
                 });
             }
         });
@@ -456,6 +547,11 @@ impl World {
         self.x_ref.extend_from_slice(&self.p.x);
         self.y_ref.clear();
         self.y_ref.extend_from_slice(&self.p.y);
+        // drift bins of a few cells: fine enough to follow each fragment's velocity
+        let bin_mm = 2.0 * (2.0 * rmax + skin);
+        self.drift_fit
+            .fit(&self.p.x, &self.p.vx, bin_mm, &mut self.drift_vx);
+        self.t_ref = self.time;
         self.rebuild = false;
         self.rebuilds += 1;
         debug_assert_eq!(self.x_ref.len(), n);
@@ -573,6 +669,7 @@ impl World {
                 PULLED => speed,
                 _ => 0.0,
             };
+            b.vx_ref = b.vx;
         }
         let mut vx = self.p.vx.clone();
         for (k, v) in vx.iter_mut().enumerate() {
@@ -596,6 +693,10 @@ impl World {
                 self.p.vx[m as usize] = b.vx;
             }
         }
+        self.damp_ref_vx.clear();
+        self.damp_ref_vx.extend_from_slice(&self.p.vx);
+        // the drift of the Verlet check may only change at a rebuild
+        self.rebuild_neighbours();
     }
 
     /// Zero and recompute all bond and contact forces at the current positions and half-step
@@ -657,6 +758,7 @@ impl World {
                         ks,
                         mu,
                         fs: 0.0,
+                        arm_i: self.p.r[i] / (self.p.r[i] + self.p.r[j]),
                     },
                 );
             }
@@ -679,6 +781,7 @@ impl World {
         } = &mut self.bonds;
         let freed = &mut self.freed;
         let p = &mut self.p;
+        let mut acc = RunAcc::EMPTY;
         if let Some(law) = self.soft_law {
             for b in soft.clone() {
                 let st = state[b];
@@ -687,11 +790,11 @@ impl World {
                 }
                 let c = &core[b];
                 let (i, j) = (c.i as usize, c.j as usize);
-                let k = pair_kin(p, i, j, dt);
+                let k = pair_kin(p, i, j, ext[b].arm_i, dt);
                 let o = soft_bond::update(c, &mut ext[b], st, k.d - c.d0, k.dus, k.theta, &law);
                 state[b] = o.state;
                 if bond::carries_load(o.state) {
-                    apply(p, i, j, &k, o.t, o.fs, o.m);
+                    acc.apply(p, i, j, &k, o.t, o.fs, o.m);
                 } else {
                     broke += 1;
                     freed.push((c.i, c.j));
@@ -705,16 +808,17 @@ impl World {
             }
             let c = &core[b];
             let (i, j) = (c.i as usize, c.j as usize);
-            let k = pair_kin(p, i, j, dt);
+            let k = pair_kin(p, i, j, ext[b].arm_i, dt);
             let o: LawOut = parallel_bond::update(c, &mut ext[b], k.d - c.d0, k.dus, k.theta, mcf);
             state[b] = o.state;
             if o.state == bond::INTACT {
-                apply(p, i, j, &k, o.t, o.fs, o.m);
+                acc.apply(p, i, j, &k, o.t, o.fs, o.m);
             } else {
                 broke += 1;
                 freed.push((c.i, c.j));
             }
         }
+        acc.flush(p);
         // central springs: no shear, no moment, no lever arms -> the lean kernel of the benchmark.
         // Bonds are sorted by i, so the force on i is accumulated in registers over its run of
         // bonds and stored once (same additions in the same order: bit-identical to `fx[i] +=`;
@@ -774,7 +878,7 @@ impl World {
                 c.fs = 0.0;
                 continue;
             }
-            let k = pair_kin(p, i, j, dt);
+            let k = pair_kin(p, i, j, c.arm_i, dt);
             if let Some((fn_, fs)) = linear::update(c, rs - k.d, k.dus) {
                 apply(p, i, j, &k, -fn_, fs, 0.0);
             }
@@ -806,6 +910,8 @@ impl World {
             }
         }
         let half_skin2 = 0.25 * self.skin * self.skin;
+        // time since the last rebuild at the end of this step
+        let tau = self.time + dt - self.t_ref;
         let mut moved = false;
         let p = &mut self.p;
         // every array cut to n once, so the loop indexes without per-access bounds checks
@@ -813,14 +919,19 @@ impl World {
         let (x, y, th) = (&mut p.x[..n], &mut p.y[..n], &mut p.th[..n]);
         let (vx, vy, w) = (&mut p.vx[..n], &mut p.vy[..n], &mut p.w[..n]);
         let (fx, fy, tq) = (&p.fx[..n], &p.fy[..n], &p.tq[..n]);
-        let (m, inertia, kin) = (&p.m[..n], &p.inertia[..n], &p.kin[..n]);
+        let (inv_m, inv_i, kin) = (&p.inv_m[..n], &p.inv_inertia[..n], &p.kin[..n]);
         let (x_ref, y_ref) = (&self.x_ref[..n], &self.y_ref[..n]);
+        let drift = &self.drift_vx[..n];
+        if self.damp_ref_vx.len() != n {
+            self.damp_ref_vx.resize(n, 0.0);
+        }
+        let vref = &self.damp_ref_vx[..n];
         for k in 0..n {
             match kin[k] {
                 DYNAMIC => {
-                    vx[k] += damped(fx[k], vx[k], alpha) / m[k] * dt;
-                    vy[k] += damped(fy[k], vy[k], alpha) / m[k] * dt;
-                    w[k] += damped(tq[k], w[k], alpha) / inertia[k] * dt;
+                    vx[k] += damped(fx[k], vx[k] - vref[k], alpha) * inv_m[k] * dt;
+                    vy[k] += damped(fy[k], vy[k], alpha) * inv_m[k] * dt;
+                    w[k] += damped(tq[k], w[k], alpha) * inv_i[k] * dt;
                     x[k] += vx[k] * dt;
                     y[k] += vy[k] * dt;
                     th[k] += w[k] * dt;
@@ -840,13 +951,13 @@ impl World {
                 }
                 _ => continue,
             }
-            let (ux, uy) = (x[k] - x_ref[k], y[k] - y_ref[k]);
+            let (ux, uy) = (x[k] - x_ref[k] - drift[k] * tau, y[k] - y_ref[k]);
             moved |= ux * ux + uy * uy > half_skin2;
         }
         for b in self.bodies.iter_mut() {
             match b.kin {
                 DYNAMIC => {
-                    b.vx += damped(b.fx, b.vx, alpha) / b.m * dt;
+                    b.vx += damped(b.fx, b.vx - b.vx_ref, alpha) / b.m * dt;
                     b.vy += damped(b.fy, b.vy, alpha) / b.m * dt;
                     b.w += damped(b.tq, b.w, alpha) / b.inertia * dt;
                     b.x += b.vx * dt;
@@ -872,7 +983,10 @@ impl World {
                 p.vy[k] = b.vy + b.w * ox;
                 p.th[k] = b.th;
                 p.w[k] = b.w;
-                let (ux, uy) = (p.x[k] - self.x_ref[k], p.y[k] - self.y_ref[k]);
+                let (ux, uy) = (
+                    p.x[k] - self.x_ref[k] - self.drift_vx[k] * tau,
+                    p.y[k] - self.y_ref[k],
+                );
                 moved |= ux * ux + uy * uy > half_skin2;
             }
         }

@@ -68,6 +68,9 @@ pub struct BondExt {
     pub h: f64,
     /// Elongation at the previous step, mm (pvb_rate effect).
     pub un_prev: f64,
+    /// Share of the centre distance on particle i's side, Ri / (Ri + Rj) (set by
+    /// `World::finalize`).
+    pub arm_i: f64,
 }
 
 /// Output of a law for one step.

@@ -16,6 +16,8 @@ pub struct Contact {
     pub mu: f64,
     /// Shear force on j along the tangent, N.
     pub fs: f64,
+    /// Share of the centre distance on i's side, Ri / (Ri + Rj).
+    pub arm_i: f64,
 }
 
 /// Normal (compressive, > 0) and shear force for an overlap `g` (mm) and shear increment `dus`.
@@ -48,6 +50,7 @@ mod tests {
             ks: 50.0,
             mu: 0.5,
             fs: 0.0,
+            arm_i: 0.5,
         }
     }
 

@@ -101,38 +101,59 @@ pub fn pack(dom: &Domain, r_min: f64, r_max: f64, porosity: f64, seed: u64) -> P
     let sweeps = 25;
     let omega = 0.8;
     let mut max_ov = 0.0;
+    let r_obst = dom.obstacles.iter().map(|o| o.2).fold(0.0, f64::max);
+    // Verlet list of candidate pairs (Allen & Tildesley ch. 5): pairs closer than R_i + R_j +
+    // `margin`, rebuilt at each stage (radii grow) and whenever a disk has moved half the margin
+    // since, so no overlapping pair is ever missed; a sweep then touches only listed pairs instead
+    // of re-binning and scanning the grid.
+    let margin = 0.5 * r_min;
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let (mut x_ref, mut y_ref) = (vec![0.0; n], vec![0.0; n]);
+    for (o, &(ox, oy, _)) in dom.obstacles.iter().enumerate() {
+        gx[n + o] = ox;
+        gy[n + o] = oy;
+    }
     for stage in 0..=stages + 12 {
         let scale = 0.5 + 0.5 * (stage.min(stages) as f64 / stages as f64);
         for k in 0..n {
             r[k] = rf[k] * scale;
         }
+        let rad = |k: usize| if k < n { r[k] } else { dom.obstacles[k - n].2 };
         let nsweep = if stage >= stages { 4 * sweeps } else { sweeps };
+        let mut stale = true;
         for _ in 0..nsweep {
+            if stale {
+                gx[..n].copy_from_slice(&x);
+                gy[..n].copy_from_slice(&y);
+                grid.build(&gx, &gy, 2.0 * r_max.max(r_obst) + margin);
+                pairs.clear();
+                grid.for_each_pair(|i, j| {
+                    if i >= n && j >= n {
+                        return;
+                    }
+                    let cut = rad(i) + rad(j) + margin;
+                    let (dx, dy) = (gx[j] - gx[i], gy[j] - gy[i]);
+                    if dx * dx + dy * dy < cut * cut {
+                        pairs.push((i as u32, j as u32));
+                    }
+                });
+                x_ref.copy_from_slice(&x);
+                y_ref.copy_from_slice(&y);
+                stale = false;
+            }
             gx[..n].copy_from_slice(&x);
             gy[..n].copy_from_slice(&y);
-            for (o, &(ox, oy, _)) in dom.obstacles.iter().enumerate() {
-                gx[n + o] = ox;
-                gy[n + o] = oy;
-            }
-            grid.build(
-                &gx,
-                &gy,
-                2.0 * r_max.max(dom.obstacles.iter().map(|o| o.2).fold(0.0, f64::max)),
-            );
             ax.fill(0.0);
             ay.fill(0.0);
             max_ov = 0.0;
-            let rad = |k: usize| if k < n { r[k] } else { dom.obstacles[k - n].2 };
-            grid.for_each_pair(|i, j| {
-                if i >= n && j >= n {
-                    return;
-                }
+            for &(i, j) in &pairs {
+                let (i, j) = (i as usize, j as usize);
                 let (ri, rj) = (rad(i), rad(j));
                 let (dx, dy) = (gx[j] - gx[i], gy[j] - gy[i]);
                 let d2 = dx * dx + dy * dy;
                 let rs = ri + rj;
                 if d2 >= rs * rs {
-                    return;
+                    continue;
                 }
                 let d = d2.sqrt().max(1e-12);
                 let ov = rs - d;
@@ -151,11 +172,14 @@ pub fn pack(dom: &Domain, r_min: f64, r_max: f64, porosity: f64, seed: u64) -> P
                 ay[i] -= wi * ov * ny;
                 ax[j] += wj * ov * nx;
                 ay[j] += wj * ov * ny;
-            });
+            }
+            let half_margin2 = 0.25 * margin * margin;
             for k in 0..n {
                 x[k] = (x[k] + omega * ax[k]).clamp(dom.x0 + r[k], dom.x1 - r[k]);
                 y[k] =
                     (y[k] + omega * ay[k]).clamp(dom.y0 + r[k], (dom.y1 - r[k]).max(dom.y0 + r[k]));
+                let (ux, uy) = (x[k] - x_ref[k], y[k] - y_ref[k]);
+                stale |= ux * ux + uy * uy > half_margin2;
             }
         }
     }
