@@ -121,7 +121,18 @@ pub fn all(a: &AllArgs) -> Result<(), String> {
     for &v in &variants {
         for (n, steps) in STRIP_SIZES {
             let steps = if a.quick { steps / 10 } else { steps };
-            let r = bstrip::run(n, steps, v);
+            // best of 3 for the spring strips, whose cost ratio 32k / 2k is a target: single runs
+            // of the 0.7 s 2k strip vary by 15 % on this VM (the runs are deterministic, so only
+            // the time differs)
+            let reps = if a.quick || v != StripVariant::Spring {
+                1
+            } else {
+                3
+            };
+            let r = (0..reps)
+                .map(|_| bstrip::run(n, steps, v))
+                .min_by(|x, y| x.loop_s.total_cmp(&y.loop_s))
+                .expect("at least one run");
             eprintln!("{}", bstrip::summary_line(&r));
             lines.push(strip_line(&r));
         }

@@ -270,6 +270,9 @@ pub struct World {
     drift_vx: Vec<f64>,
     t_ref: f64,
     drift_fit: DriftFit,
+    /// The force and torque arrays are all zero (`integrate` clears them as it consumes them,
+    /// which saves `step` a separate clearing pass over memory).
+    forces_zero: bool,
     rebuild: bool,
     pub rebuilds: u64,
     adj_start: Vec<u32>,
@@ -702,17 +705,36 @@ impl World {
     /// Zero and recompute all bond and contact forces at the current positions and half-step
     /// velocities (phase 1 of `step`; public so tests can check the laws through the geometry).
     pub fn compute_forces(&mut self) {
-        let n = self.p.len();
-        self.p.fx[..n].fill(0.0);
-        self.p.fy[..n].fill(0.0);
-        self.p.tq[..n].fill(0.0);
+        self.forces_zero = false;
+        self.accumulate_forces();
+    }
+
+    /// Add bond and contact forces onto cleared arrays (clearing them first unless `integrate`
+    /// already left them zero).
+    fn accumulate_forces(&mut self) {
+        if !self.forces_zero {
+            let n = self.p.len();
+            self.p.fx[..n].fill(0.0);
+            self.p.fy[..n].fill(0.0);
+            self.p.tq[..n].fill(0.0);
+        }
+        self.forces_zero = false;
         self.bond_forces();
         self.contact_forces();
     }
 
+    /// Can any interaction produce a torque? Central springs and frictionless contacts (the strip
+    /// benchmark) cannot, so the rotational degrees of freedom stay at rest and are skipped.
+    #[inline]
+    fn torques(&self) -> bool {
+        !(self.bonds.soft.is_empty()
+            && self.bonds.parallel.is_empty()
+            && self.cm.strip_kn.is_some())
+    }
+
     /// Advance one time step.
     pub fn step(&mut self, effects: &[Box<dyn Effect>]) {
-        self.compute_forces();
+        self.accumulate_forces();
         for e in effects {
             e.step(self);
         }
@@ -899,6 +921,9 @@ impl World {
                 fy += self.p.fy[k];
                 tq += (self.p.x[k] - b.x) * self.p.fy[k] - (self.p.y[k] - b.y) * self.p.fx[k]
                     + self.p.tq[k];
+                self.p.fx[k] = 0.0;
+                self.p.fy[k] = 0.0;
+                self.p.tq[k] = 0.0;
             }
             b.fx = fx;
             b.fy = fy;
@@ -910,6 +935,7 @@ impl World {
             }
         }
         let half_skin2 = 0.25 * self.skin * self.skin;
+        let torques = self.torques();
         // time since the last rebuild at the end of this step
         let tau = self.time + dt - self.t_ref;
         let mut moved = false;
@@ -918,7 +944,7 @@ impl World {
         let n = p.len();
         let (x, y, th) = (&mut p.x[..n], &mut p.y[..n], &mut p.th[..n]);
         let (vx, vy, w) = (&mut p.vx[..n], &mut p.vy[..n], &mut p.w[..n]);
-        let (fx, fy, tq) = (&p.fx[..n], &p.fy[..n], &p.tq[..n]);
+        let (fx, fy, tq) = (&mut p.fx[..n], &mut p.fy[..n], &mut p.tq[..n]);
         let (inv_m, inv_i, kin) = (&p.inv_m[..n], &p.inv_inertia[..n], &p.kin[..n]);
         let (x_ref, y_ref) = (&self.x_ref[..n], &self.y_ref[..n]);
         let drift = &self.drift_vx[..n];
@@ -929,12 +955,20 @@ impl World {
         for k in 0..n {
             match kin[k] {
                 DYNAMIC => {
-                    vx[k] += damped(fx[k], vx[k] - vref[k], alpha) * inv_m[k] * dt;
+                    // undamped (the strip): F itself, without reading the reference velocity
+                    let fxd = if alpha == 0.0 {
+                        fx[k]
+                    } else {
+                        damped(fx[k], vx[k] - vref[k], alpha)
+                    };
+                    vx[k] += fxd * inv_m[k] * dt;
                     vy[k] += damped(fy[k], vy[k], alpha) * inv_m[k] * dt;
-                    w[k] += damped(tq[k], w[k], alpha) * inv_i[k] * dt;
                     x[k] += vx[k] * dt;
                     y[k] += vy[k] * dt;
-                    th[k] += w[k] * dt;
+                    if torques {
+                        w[k] += damped(tq[k], w[k], alpha) * inv_i[k] * dt;
+                        th[k] += w[k] * dt;
+                    }
                 }
                 PULLED => {
                     pulled -= fx[k];
@@ -950,6 +984,11 @@ impl World {
                     w[k] = 0.0;
                 }
                 _ => continue,
+            }
+            fx[k] = 0.0;
+            fy[k] = 0.0;
+            if torques {
+                tq[k] = 0.0;
             }
             let (ux, uy) = (x[k] - x_ref[k] - drift[k] * tau, y[k] - y_ref[k]);
             moved |= ux * ux + uy * uy > half_skin2;
@@ -990,6 +1029,7 @@ impl World {
                 moved |= ux * ux + uy * uy > half_skin2;
             }
         }
+        self.forces_zero = true;
         self.grips.pulled_force = pulled;
         self.grips.fixed_force = fixed;
         self.grips.displacement += v_grip * dt;
