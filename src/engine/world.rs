@@ -319,19 +319,6 @@ fn pair_kin(p: &Particles, i: usize, j: usize, arm_i: f64, dt: f64) -> PairKin {
     }
 }
 
-/// Apply tension `t`, shear `fs` (on j along the tangent) and moment `m` to the pair.
-#[inline(always)]
-fn apply(p: &mut Particles, i: usize, j: usize, k: &PairKin, t: f64, fs: f64, m: f64) {
-    let fxj = -t * k.nx - fs * k.ny;
-    let fyj = -t * k.ny + fs * k.nx;
-    p.fx[j] += fxj;
-    p.fy[j] += fyj;
-    p.fx[i] -= fxj;
-    p.fy[i] -= fyj;
-    p.tq[j] += -k.lj * fs - m;
-    p.tq[i] += -k.li * fs + m;
-}
-
 /// Force and torque on particle `i` of the current run of bonds, held in registers and stored
 /// once per run. Bonds are sorted by i, so consecutive bonds share i; accumulating `fx[i] +=`
 /// through memory would chain every bond of the run on store-to-load latency. Same additions in
@@ -374,7 +361,8 @@ impl RunAcc {
         }
     }
 
-    /// `apply` with particle i in the accumulator.
+    /// Apply tension `t`, shear `fs` (on j along the tangent) and moment `m` to the pair, with
+    /// particle i in the accumulator.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn apply(
@@ -890,6 +878,8 @@ impl World {
     fn contact_forces(&mut self) {
         let dt = self.dt;
         let p = &mut self.p;
+        // contacts are sorted by (i, j) like the bonds
+        let mut acc = RunAcc::EMPTY;
         for c in self.contacts.iter_mut() {
             let (i, j) = (c.i as usize, c.j as usize);
             let dx = p.x[j] - p.x[i];
@@ -902,9 +892,10 @@ impl World {
             }
             let k = pair_kin(p, i, j, c.arm_i, dt);
             if let Some((fn_, fs)) = linear::update(c, rs - k.d, k.dus) {
-                apply(p, i, j, &k, -fn_, fs, 0.0);
+                acc.apply(p, i, j, &k, -fn_, fs, 0.0);
             }
         }
+        acc.flush(p);
     }
 
     fn integrate(&mut self) {
