@@ -8,9 +8,11 @@
 //!   2. effects may add forces;
 //!   3. rigid fragments gather their members' forces;
 //!   4. v(t + dt/2) = v(t - dt/2) + dt F_damped / m,  x(t + dt) = x(t) + dt v(t + dt/2), where
-//!      F_damped = F (1 - alpha sign(F v)) per degree of freedom (Cundall local damping);
-//!   5. members follow their fragment; the Verlet list is rebuilt when any particle has moved
-//!      more than half the skin.
+//!      F_damped = F (1 - alpha sign(F (v - v_ref))) per degree of freedom (Cundall local
+//!      damping on the velocity relative to the steady loading field v_ref of `affine_start`;
+//!      v_ref = 0 for y and rotations); force arrays are cleared as they are consumed;
+//!   5. members follow their fragment; the Verlet list is rebuilt when any particle has strayed
+//!      more than half the skin from the monotone drift of `contact/drift.rs`.
 
 use crate::engine::bond::{self, parallel_bond, soft_bond, spring, BondCore, BondExt, LawOut};
 use crate::engine::contact::drift::DriftFit;
