@@ -251,8 +251,8 @@ pub struct World {
     pub damping: f64,
     /// Reference x-velocity per particle for local damping, mm/s: the sign test of Cundall
     /// damping uses the velocity relative to the steady loading field set by `affine_start`
-    /// (empty = absolute velocities).
-    pub damp_ref_vx: Vec<f64>,
+    /// (zero from `finalize` until then: absolute velocities).
+    damp_ref_vx: Vec<f64>,
     pub grips: Grips,
     /// Crack positions (sheet, x in mm) and the specimen ends (0 and `length`).
     pub cracks: Vec<(u8, f64)>,
@@ -447,6 +447,7 @@ impl World {
             fill[c.j as usize] += 1;
         }
         self.adj_start = deg;
+        self.damp_ref_vx = vec![0.0; n];
         let rmin = self.p.r.iter().cloned().fold(f64::MAX, f64::min);
         if rmin.is_finite() {
             self.skin = 1.0 * rmin;
@@ -483,6 +484,31 @@ impl World {
         }
     }
 
+    /// The contact pair (i < j) would form if close, or None for pairs that never interact
+    /// unbonded: both held, same rigid fragment, still bonded, or a material pair without contact.
+    fn unbonded_contact(&self, i: usize, j: usize) -> Option<Contact> {
+        let p = &self.p;
+        if !self.mobile(i) && !self.mobile(j) {
+            return None;
+        }
+        if p.body[i] != NO_BODY && p.body[i] == p.body[j] {
+            return None;
+        }
+        if self.intact_bond_between(i, j) {
+            return None;
+        }
+        let (kn, ks, mu) = self.contact_params(i, j)?;
+        Some(Contact {
+            i: i as u32,
+            j: j as u32,
+            kn,
+            ks,
+            mu,
+            fs: 0.0,
+            arm_i: p.r[i] / (p.r[i] + p.r[j]),
+        })
+    }
+
     /// Rebuild the Verlet list of unbonded candidate pairs, keeping shear forces of pairs that
     /// stay in the list.
     pub fn rebuild_neighbours(&mut self) {
@@ -501,25 +527,8 @@ impl World {
             if dx * dx + dy * dy >= cut * cut {
                 return;
             }
-            if !self.mobile(i) && !self.mobile(j) {
-                return;
-            }
-            if p.body[i] != NO_BODY && p.body[i] == p.body[j] {
-                return;
-            }
-            if self.intact_bond_between(i, j) {
-                return;
-            }
-            if let Some((kn, ks, mu)) = self.contact_params(i, j) {
-                fresh.push(Contact {
-                    i: i as u32,
-                    j: j as u32,
-                    kn,
-                    ks,
-                    mu,
-                    fs: 0.0,
-                    arm_i: p.r[i] / (p.r[i] + p.r[j]),
-                });
+            if let Some(c) = self.unbonded_contact(i, j) {
+                fresh.push(c);
             }
         });
         fresh.sort_unstable_by_key(|c| (c.i, c.j));
@@ -747,32 +756,14 @@ impl World {
         let mut freed = std::mem::take(&mut self.freed);
         for &(a, b) in &freed {
             let (i, j) = (a.min(b) as usize, a.max(b) as usize);
-            if !self.mobile(i) && !self.mobile(j) {
-                continue;
-            }
-            if self.p.body[i] != NO_BODY && self.p.body[i] == self.p.body[j] {
-                continue;
-            }
-            if self.intact_bond_between(i, j) {
-                continue;
-            }
-            let Some((kn, ks, mu)) = self.contact_params(i, j) else {
+            let Some(c) = self.unbonded_contact(i, j) else {
                 continue;
             };
-            let key = (i as u32, j as u32);
-            if let Err(at) = self.contacts.binary_search_by_key(&key, |c| (c.i, c.j)) {
-                self.contacts.insert(
-                    at,
-                    Contact {
-                        i: key.0,
-                        j: key.1,
-                        kn,
-                        ks,
-                        mu,
-                        fs: 0.0,
-                        arm_i: self.p.r[i] / (self.p.r[i] + self.p.r[j]),
-                    },
-                );
+            if let Err(at) = self
+                .contacts
+                .binary_search_by_key(&(c.i, c.j), |o| (o.i, o.j))
+            {
+                self.contacts.insert(at, c);
             }
         }
         freed.clear();
@@ -831,10 +822,8 @@ impl World {
             }
         }
         acc.flush(p);
-        // central springs: no shear, no moment, no lever arms -> the lean kernel of the benchmark.
-        // Bonds are sorted by i, so the force on i is accumulated in registers over its run of
-        // bonds and stored once (same additions in the same order: bit-identical to `fx[i] +=`;
-        // no bond of the run writes fx[i] through j, since j != i).
+        // central springs: no shear, no moment, no lever arms -> the lean kernel of the benchmark:
+        // the `RunAcc` scheme on pre-cut x/y/fx/fy slices, without the torque that springs lack
         let n = p.len();
         let (px, py, fx, fy) = (&p.x[..n], &p.y[..n], &mut p.fx[..n], &mut p.fy[..n]);
         let (mut cur, mut fxi, mut fyi) = (usize::MAX, 0.0, 0.0);
@@ -941,9 +930,6 @@ impl World {
         let (inv_m, inv_i, kin) = (&p.inv_m[..n], &p.inv_inertia[..n], &p.kin[..n]);
         let (x_ref, y_ref) = (&self.x_ref[..n], &self.y_ref[..n]);
         let drift = &self.drift_vx[..n];
-        if self.damp_ref_vx.len() != n {
-            self.damp_ref_vx.resize(n, 0.0);
-        }
         let vref = &self.damp_ref_vx[..n];
         for k in 0..n {
             match kin[k] {

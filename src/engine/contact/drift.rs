@@ -28,70 +28,59 @@ impl DriftFit {
     /// of width about `bin_mm`.
     pub fn fit(&mut self, x: &[f64], vx: &[f64], bin_mm: f64, drift: &mut Vec<f64>) {
         let DriftFit { bins, blocks } = self;
-        fit(x, vx, bin_mm, bins, blocks, drift);
-    }
-}
-
-fn fit(
-    x: &[f64],
-    vx: &[f64],
-    bin_mm: f64,
-    bins: &mut Vec<(f64, f64)>,
-    blocks: &mut Vec<(f64, f64, usize)>,
-    drift: &mut Vec<f64>,
-) {
-    let n = x.len();
-    drift.clear();
-    drift.resize(n, 0.0);
-    if n == 0 {
-        return;
-    }
-    let (lo, hi) = x
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
-    let nb = (((hi - lo) / bin_mm.max(1e-9)).ceil() as usize).clamp(1, 4096);
-    let scale = nb as f64 / (hi - lo).max(1e-12);
-    let bin = |v: f64| (((v - lo) * scale) as usize).min(nb - 1);
-    // (sum of vx, count) per bin
-    bins.clear();
-    bins.resize(nb, (0.0, 0.0));
-    for k in 0..n {
-        let b = bin(x[k]);
-        bins[b].0 += vx[k];
-        bins[b].1 += 1.0;
-    }
-    // pool adjacent violators over the non-empty bins: blocks of (sum, weight, last bin)
-    blocks.clear();
-    for (b, &(s, w)) in bins.iter().enumerate() {
-        if w == 0.0 {
-            continue;
+        let n = x.len();
+        drift.clear();
+        drift.resize(n, 0.0);
+        if n == 0 {
+            return;
         }
-        let (mut s, mut w) = (s, w);
-        while let Some(&(ps, pw, _)) = blocks.last() {
-            if ps / pw <= s / w {
-                break;
+        let (lo, hi) = x
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        let nb = (((hi - lo) / bin_mm.max(1e-9)).ceil() as usize).clamp(1, 4096);
+        let scale = nb as f64 / (hi - lo).max(1e-12);
+        let bin = |v: f64| (((v - lo) * scale) as usize).min(nb - 1);
+        // (sum of vx, count) per bin
+        bins.clear();
+        bins.resize(nb, (0.0, 0.0));
+        for k in 0..n {
+            let b = bin(x[k]);
+            bins[b].0 += vx[k];
+            bins[b].1 += 1.0;
+        }
+        // pool adjacent violators over the non-empty bins: blocks of (sum, weight, last bin)
+        blocks.clear();
+        for (b, &(s, w)) in bins.iter().enumerate() {
+            if w == 0.0 {
+                continue;
             }
-            s += ps;
-            w += pw;
-            blocks.pop();
+            let (mut s, mut w) = (s, w);
+            while let Some(&(ps, pw, _)) = blocks.last() {
+                if ps / pw <= s / w {
+                    break;
+                }
+                s += ps;
+                w += pw;
+                blocks.pop();
+            }
+            blocks.push((s, w, b));
         }
-        blocks.push((s, w, b));
-    }
-    // bin values: each block's mean up to its last bin (empty bins take the block to their right,
-    // or the last block), which keeps the sequence non-decreasing
-    let mut start = 0;
-    for &(s, w, last) in blocks.iter() {
-        for v in &mut bins[start..=last] {
-            v.0 = s / w;
+        // bin values: each block's mean up to its last bin (empty bins take the block to their right,
+        // or the last block), which keeps the sequence non-decreasing
+        let mut start = 0;
+        for &(s, w, last) in blocks.iter() {
+            for v in &mut bins[start..=last] {
+                v.0 = s / w;
+            }
+            start = last + 1;
         }
-        start = last + 1;
-    }
-    let tail = blocks.last().map_or(0.0, |b| b.0 / b.1);
-    for v in &mut bins[start..] {
-        v.0 = tail;
-    }
-    for k in 0..n {
-        drift[k] = bins[bin(x[k])].0;
+        let tail = blocks.last().map_or(0.0, |b| b.0 / b.1);
+        for v in &mut bins[start..] {
+            v.0 = tail;
+        }
+        for k in 0..n {
+            drift[k] = bins[bin(x[k])].0;
+        }
     }
 }
 

@@ -122,9 +122,9 @@ pub fn pack(dom: &Domain, r_min: f64, r_max: f64, porosity: f64, seed: u64) -> P
         let nsweep = if stage >= stages { 4 * sweeps } else { sweeps };
         let mut stale = true;
         for _ in 0..nsweep {
+            gx[..n].copy_from_slice(&x);
+            gy[..n].copy_from_slice(&y);
             if stale {
-                gx[..n].copy_from_slice(&x);
-                gy[..n].copy_from_slice(&y);
                 grid.build(&gx, &gy, 2.0 * r_max.max(r_obst) + margin);
                 pairs.clear();
                 grid.for_each_pair(|i, j| {
@@ -141,8 +141,6 @@ pub fn pack(dom: &Domain, r_min: f64, r_max: f64, porosity: f64, seed: u64) -> P
                 y_ref.copy_from_slice(&y);
                 stale = false;
             }
-            gx[..n].copy_from_slice(&x);
-            gy[..n].copy_from_slice(&y);
             ax.fill(0.0);
             ay.fill(0.0);
             max_ov = 0.0;
