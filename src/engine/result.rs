@@ -74,9 +74,11 @@ pub struct Diagnostics {
     pub mass_scale: f64,
     pub particles: usize,
     pub rigid_bodies: usize,
-    /// Largest kinetic / strain energy ratio before failure (quasi-static if << 1).
+    /// Largest kinetic / strain energy ratio before failure. It sits at the first records, where
+    /// the strain energy is still near zero (see `kinetic_to_strain_energy_max_strain`): read
+    /// `kinetic_to_strain_energy_p95` for the quasi-static check.
     pub kinetic_to_strain_energy_max: f64,
-    /// Mean of the same ratio over the run.
+    /// Mean of the same ratio before failure (pulled up by the first records like the maximum).
     pub kinetic_to_strain_energy_mean: f64,
     /// Mean |F_pulled - F_fixed| / max(F) over the run (grip force balance).
     pub grip_force_imbalance: f64,
@@ -90,6 +92,17 @@ pub struct Diagnostics {
     pub pvb_porosity: f64,
     /// Why the run stopped: `displacement_limit`, `failure`.
     pub stop_reason: String,
+    // --- quasi-static statistics (issue 15); absent from results stored before them ---
+    /// 95th percentile of the kinetic / strain energy ratio over the records before failure
+    /// (quasi-static if well below 1).
+    #[serde(default)]
+    pub kinetic_to_strain_energy_p95: f64,
+    /// Median of the same ratio.
+    #[serde(default)]
+    pub kinetic_to_strain_energy_median: f64,
+    /// Strain at `kinetic_to_strain_energy_max` (null in results stored before this field).
+    #[serde(default)]
+    pub kinetic_to_strain_energy_max_strain: Option<f64>,
 }
 
 /// Positions and bond states at one displacement, downsampled for drawing (paper Fig. 5).
@@ -121,4 +134,27 @@ pub struct RunResult {
     pub debonded_length_mm: f64,
     pub diagnostics: Diagnostics,
     pub snapshots: Vec<Snapshot>,
+    /// Where `curve` ends (null in results stored before this field: their curve runs on past
+    /// failure).
+    #[serde(default)]
+    pub curve_end: Option<CurveEnd>,
+}
+
+/// Where the reported curve ends (docs/physics.md, After failure). After an interlayer tear the
+/// run goes on for 2 % of the travel to confirm the collapse; those records are the dynamic
+/// recoil of the torn halves against the moving grip (the force rings through negative
+/// values), not a load the specimen carries, so the curve stops at the failure record.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CurveEnd {
+    /// `failure` (the curve's last point is the first point of the final collapse, at
+    /// `metrics.failure_strain`) or `displacement_limit` (the whole record).
+    pub reason: String,
+    /// Grip displacement of the last point, mm.
+    pub displacement_mm: f64,
+    /// Strain of the last point.
+    pub strain: f64,
+    /// Recorded points left out after failure (before the curve's block averaging).
+    pub dropped_points: usize,
+    /// Smallest force among the left-out points, N (negative: the recoil overshoot); null if none.
+    pub dropped_min_force_n: Option<f64>,
 }

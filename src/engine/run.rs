@@ -8,11 +8,11 @@ use super::effects::{self, Effect, Setup};
 use super::observe::accounting::{
     adhesion_particles, broken_counts, debonded_length, initial_counts,
 };
-use super::observe::curve::{downsample, CurveRecorder};
+use super::observe::curve::{downsample, until_failure, CurveRecorder};
 use super::observe::failure::FailureWatch;
 use super::observe::snapshots::Snapshots;
 use super::observe::CancelPoll;
-use super::result::{Diagnostics, RunResult, Snapshot};
+use super::result::{CurveEnd, Diagnostics, RunResult, Snapshot};
 use super::scenario::{self, Measure};
 use super::world::World;
 use super::{EngineError, Recorder, ENGINE_VERSION};
@@ -183,14 +183,31 @@ fn summarise(
     // quasi-static check over the loading history up to failure (the snap-back after a tear is
     // dynamic by nature and says nothing about the loading rate)
     let n_ratios = loaded.curve.ratios.len();
-    let upto = metrics::failure_index(&raw.force_n).unwrap_or(n_ratios);
-    let (ratio_max, ratio_mean) = loaded.curve.energy_ratio(upto);
+    let failure = metrics::failure_index(&raw.force_n);
+    let upto = failure.unwrap_or(n_ratios);
+    let ratio = loaded.curve.energy_ratio(upto, &raw.strain);
     rec.progress(1.0, w.grips.displacement, w.grips.pulled_force);
     let fmax = raw.force_n.iter().cloned().fold(0.0, f64::max).max(1e-12);
+    // the reported curve stops at failure: what follows is the recoil (docs/physics.md, After
+    // failure); the metrics above use the whole record, so they are unchanged
+    let kept = until_failure(raw, failure);
+    let n_kept = kept.force_n.len();
+    let curve_end = CurveEnd {
+        reason: if failure.is_some() {
+            "failure"
+        } else {
+            "displacement_limit"
+        }
+        .to_string(),
+        displacement_mm: kept.displacement_mm.last().copied().unwrap_or(0.0),
+        strain: kept.strain.last().copied().unwrap_or(0.0),
+        dropped_points: raw.force_n.len() - n_kept,
+        dropped_min_force_n: raw.force_n[n_kept..].iter().copied().reduce(f64::min),
+    };
     RunResult {
         engine_version: ENGINE_VERSION.to_string(),
         test: plan.test.as_str().to_string(),
-        curve: downsample(raw, OVERSAMPLE),
+        curve: downsample(&kept, OVERSAMPLE),
         metrics,
         broken_bonds: broken,
         // UT has no interface: no delamination
@@ -205,15 +222,22 @@ fn summarise(
             mass_scale: plan.mass_scale,
             particles: w.particles.len(),
             rigid_bodies: w.bodies.len(),
-            kinetic_to_strain_energy_max: ratio_max,
-            kinetic_to_strain_energy_mean: ratio_mean,
+            kinetic_to_strain_energy_max: ratio.max,
+            kinetic_to_strain_energy_mean: ratio.mean,
             grip_force_imbalance: loaded.curve.imbalance(fmax),
             wall_time_s: times_s[0],
             setup_time_s: times_s[1],
             pvb_coordination: s.pvb_coordination,
             pvb_porosity: s.pvb_porosity,
             stop_reason: loaded.stop_reason.to_string(),
+            kinetic_to_strain_energy_p95: ratio.p95,
+            kinetic_to_strain_energy_median: ratio.p50,
+            kinetic_to_strain_energy_max_strain: ratio
+                .max_strain
+                .is_finite()
+                .then_some(ratio.max_strain),
         },
         snapshots: loaded.snapshots,
+        curve_end: Some(curve_end),
     }
 }
