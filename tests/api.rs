@@ -668,3 +668,216 @@ async fn openapi_documents_routes_that_exist_and_static_page_is_served() {
         .to_lowercase()
         .contains("<html"));
 }
+
+impl Svc {
+    /// GET with an Accept header: (status, body text, content type).
+    async fn get_accept(&self, uri: &str, accept: &str) -> (StatusCode, String, String) {
+        let req = Request::builder()
+            .uri(uri)
+            .header("accept", accept)
+            .body(Body::empty())
+            .unwrap();
+        let resp = self.app.clone().oneshot(req).await.unwrap();
+        let status = resp.status();
+        let ctype = resp
+            .headers()
+            .get("content-type")
+            .map(|v| v.to_str().unwrap().to_string())
+            .unwrap_or_default();
+        let bytes = resp.into_body().collect().await.unwrap().to_bytes();
+        (status, String::from_utf8_lossy(&bytes).into_owned(), ctype)
+    }
+}
+
+/// Issue 15, API polish: a 405 has the error shape, an Allow header and names the methods;
+/// type errors are in words; near-miss field names get a suggestion.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn errors_405_type_words_and_did_you_mean() {
+    let s = svc(0);
+    for (method, uri, allow) in [
+        ("DELETE", "/api/jobs/1", "GET,HEAD"),
+        ("PUT", "/api/jobs", "GET,HEAD,POST"),
+        ("POST", "/api/effects", "GET,HEAD"),
+        ("DELETE", "/api/sweeps/1", "GET,HEAD"),
+    ] {
+        let req = Request::builder()
+            .method(method)
+            .uri(uri)
+            .body(Body::empty())
+            .unwrap();
+        let resp = s.app.clone().oneshot(req).await.unwrap();
+        assert_eq!(
+            resp.status(),
+            StatusCode::METHOD_NOT_ALLOWED,
+            "{method} {uri}"
+        );
+        let got = resp.headers()["allow"].to_str().unwrap().to_string();
+        let mut got_set: Vec<&str> = got.split(',').map(str::trim).collect();
+        got_set.sort();
+        assert_eq!(got_set.join(","), allow, "{method} {uri}: Allow {got}");
+        let bytes = resp.into_body().collect().await.unwrap().to_bytes();
+        let v: Value = serde_json::from_slice(&bytes).unwrap();
+        assert_error(&v, "method_not_allowed", None);
+        let msg = v["error"]["message"].as_str().unwrap();
+        assert!(msg.contains(method) && msg.contains("GET"), "{v}");
+    }
+    let (st, v) = s
+        .call(
+            "POST",
+            "/api/jobs",
+            r#"{"test": "mtct", "displacement_mm": "5"}"#,
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_error(&v, "invalid_spec", Some("displacement_mm"));
+    assert_eq!(
+        v["error"]["message"], "must be a number, got the string \"5\"",
+        "{v}"
+    );
+    let (st, v) = s
+        .call("POST", "/api/jobs", r#"{"test": "mtct", "n5O": 10}"#)
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_error(&v, "invalid_spec", Some("n5O"));
+    assert!(
+        v["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("did you mean `n50`"),
+        "{v}"
+    );
+    let (st, v) = s
+        .call(
+            "POST",
+            "/api/sweeps",
+            r#"{"n50": [10], "base": {"resolutoin": "coarse"}}"#,
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_error(&v, "invalid_spec", Some("base.resolutoin"));
+    assert!(
+        v["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("resolution"),
+        "{v}"
+    );
+}
+
+/// Issue 15: `Accept: text/csv` and `?format=csv` on the result routes themselves; JSON stays
+/// the default; a bad format is a 400 naming `format`; unknown ids stay 404 in the shape.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn result_routes_negotiate_csv() {
+    let s = svc(1);
+    let (st, v) = s
+        .call(
+            "POST",
+            "/api/sweeps",
+            r#"{"n50": [10], "cracks": ["aligned", "offset"], "base": {"resolution": "coarse", "displacement_mm": 3}}"#,
+        )
+        .await;
+    assert_eq!(st, StatusCode::ACCEPTED, "{v}");
+    let sweep = id(&v);
+    let t = Instant::now();
+    while s.get(&format!("/api/sweeps/{sweep}")).await["counts"]["done"] != 2 {
+        assert!(t.elapsed() < WAIT, "sweep not done");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let job = s.get(&format!("/api/sweeps/{sweep}")).await["cases"][0]["job_id"]
+        .as_i64()
+        .unwrap();
+    for (uri, header) in [
+        (
+            format!("/api/jobs/{job}"),
+            "displacement_mm,force_n,strain,stress_mpa",
+        ),
+        (format!("/api/sweeps/{sweep}"), "initial_modulus_mpa"),
+        (
+            format!("/api/sweeps/{sweep}/curves"),
+            "displacement_mm,force_n",
+        ),
+    ] {
+        for (u, accept) in [
+            (uri.clone(), "text/csv"),
+            (format!("{uri}?format=csv"), "*/*"),
+            (uri.clone(), "application/json;q=0.5, text/csv"),
+        ] {
+            let (st, body, ctype) = s.get_accept(&u, accept).await;
+            assert_eq!(st, StatusCode::OK, "{u} {accept}: {body}");
+            assert!(ctype.starts_with("text/csv"), "{u} {accept}: {ctype}");
+            let head = body.lines().next().unwrap_or("");
+            assert!(head.contains(header), "{u}: header {head}");
+            assert!(body.lines().count() > 1, "{u}: no rows");
+        }
+        // JSON by default and when preferred
+        for (u, accept) in [
+            (uri.clone(), "*/*"),
+            (format!("{uri}?format=json"), "text/csv"),
+            (uri.clone(), "application/json, text/csv"),
+        ] {
+            let (st, body, ctype) = s.get_accept(&u, accept).await;
+            assert_eq!(st, StatusCode::OK, "{u}");
+            assert!(
+                ctype.starts_with("application/json"),
+                "{u} {accept}: {ctype}"
+            );
+            let v: Value = serde_json::from_str(&body).unwrap();
+            assert!(
+                v.get("columns").is_none(),
+                "{u} {accept}: the resource, not a table"
+            );
+        }
+        let (st, body, _) = s.get_accept(&format!("{uri}?format=xml"), "*/*").await;
+        assert_eq!(st, StatusCode::BAD_REQUEST, "{body}");
+        assert_error(
+            &serde_json::from_str(&body).unwrap(),
+            "bad_query",
+            Some("format"),
+        );
+    }
+    for uri in ["/api/jobs/999", "/api/sweeps/999", "/api/studies/999"] {
+        let (st, body, _) = s.get_accept(uri, "text/csv").await;
+        assert_eq!(st, StatusCode::NOT_FOUND, "{uri}: {body}");
+        assert_error(&serde_json::from_str(&body).unwrap(), "not_found", None);
+    }
+}
+
+/// Issue 15, post-failure honesty: a tearing run's curve ends at the failure point (the
+/// recoil after it rings through negative forces and is left out, counted in `curve_end`).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_torn_specimen_curve_ends_at_failure() {
+    let s = svc(1);
+    let spec = r#"{"test": "mtct", "n50": 45, "cracks": "aligned", "adhesion": "shared_nodes", "resolution": "coarse", "displacement_mm": 20}"#;
+    let j = id(&s.submit(spec).await);
+    let job = s.wait_finished(j).await;
+    assert_eq!(job["status"], "done", "{}", strip_result(&job));
+    let r = &job["result"];
+    assert_eq!(
+        r["metrics"]["failure_mode"], "interlayer_tearing",
+        "{}",
+        r["metrics"]
+    );
+    let end = &r["curve_end"];
+    assert_eq!(end["reason"], "failure", "{end}");
+    let strain: Vec<f64> = serde_json::from_value(r["curve"]["strain"].clone()).unwrap();
+    let fail = r["metrics"]["failure_strain"].as_f64().unwrap();
+    assert!(
+        (strain.last().unwrap() - fail).abs() < 1e-12,
+        "curve ends at {:?}, failure {fail}",
+        strain.last()
+    );
+    assert_eq!(end["strain"].as_f64().unwrap(), fail);
+    assert!(end["dropped_points"].as_u64().unwrap() > 0, "{end}");
+    // the left-out recoil does swing negative: that is why it is left out
+    assert!(end["dropped_min_force_n"].as_f64().unwrap() < 0.0, "{end}");
+    let d = &r["diagnostics"];
+    let (p95, max) = (
+        d["kinetic_to_strain_energy_p95"].as_f64().unwrap(),
+        d["kinetic_to_strain_energy_max"].as_f64().unwrap(),
+    );
+    assert!(p95 > 0.0 && p95 <= max, "{d}");
+    assert!(
+        d["kinetic_to_strain_energy_max_strain"].as_f64().unwrap() < fail,
+        "{d}"
+    );
+}

@@ -16,6 +16,7 @@ pub mod extract;
 pub mod guard;
 pub mod job_types;
 pub mod jobs;
+pub mod negotiate;
 pub mod openapi;
 pub mod records;
 pub mod server;
@@ -201,7 +202,7 @@ impl AppState {
 /// The HTTP application: the API under `/api` and the results page at `/`.
 pub fn app(state: AppState) -> Router {
     let static_dir = state.options().static_dir.clone();
-    Router::new()
+    let api = Router::new()
         .route("/api/jobs", post(jobs::submit).get(jobs::list))
         .route("/api/jobs/{id}", get(jobs::get))
         .route("/api/jobs/{id}/cancel", post(jobs::cancel))
@@ -229,10 +230,17 @@ pub fn app(state: AppState) -> Router {
             state.clone(),
             guard::guard,
         ))
+        .with_state(state);
+    // The error shape and the CSV negotiation wrap the whole router rather than each route
+    // (`Router::layer` wraps every route's handler inside the method router, which adds the
+    // Allow header of a 405 only after them, and routes before them, so a rewrite would come
+    // too late).
+    Router::new()
+        .fallback_service(api)
+        .layer(axum::middleware::from_fn(negotiate::negotiate))
         // outermost but for tracing: every error answer, the layers' own included, in one shape
         .layer(axum::middleware::from_fn(error::json_errors))
         .layer(TraceLayer::new_for_http())
-        .with_state(state)
 }
 
 async fn effects() -> Json<serde_json::Value> {
