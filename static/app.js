@@ -50,7 +50,8 @@
     jobs: new Map(), // job id -> job JSON with result (snapshots)
     snapJobId: null,
     snapIndex: 0,
-    snapCentreMm: null, // detail window centre; null = automatic (crack nearest mid-length)
+    snapCentreMm: null, // detail window centre, mm
+    snapCentreAuto: true, // true: the centre follows the damage of the frame shown
     overviewView: null,
   };
   const plots = { curves: [], modulus: null, ratio: null };
@@ -70,8 +71,56 @@
     }
   }
 
+  // ---------- API token (servers started with --token / FRAGLAM_TOKEN) ----------
+  // Kept in sessionStorage (this tab only); sent as `Authorization: Bearer` by every request of
+  // this page and of validation.js (window.fraglamAuthHeaders), and by the download links, which
+  // are fetched with the header when a token is set (a plain link cannot carry it).
+  const TOKEN_KEY = 'fraglam.token';
+  function token() {
+    try {
+      return sessionStorage.getItem(TOKEN_KEY) || '';
+    } catch (_) {
+      return '';
+    }
+  }
+  function authHeaders() {
+    const t = token();
+    return t ? { Authorization: `Bearer ${t}` } : {};
+  }
+  window.fraglamAuthHeaders = authHeaders;
+  function initToken() {
+    const input = $('api-token');
+    if (!input) return;
+    input.value = token();
+    input.addEventListener('change', () => {
+      try {
+        if (input.value.trim()) sessionStorage.setItem(TOKEN_KEY, input.value.trim());
+        else sessionStorage.removeItem(TOKEN_KEY);
+      } catch (_) {
+        /* storage disabled: the token lasts until reload */
+      }
+      input.closest('.token').classList.remove('needed');
+      setStatus('token set');
+      refreshList();
+    });
+    document.addEventListener('click', async (ev) => {
+      const a = ev.target.closest && ev.target.closest('a[download]');
+      if (!a || !token() || !a.getAttribute('href') || !a.getAttribute('href').startsWith('/api/')) return;
+      ev.preventDefault();
+      try {
+        const res = await fetch(a.getAttribute('href'), { headers: authHeaders() });
+        if (!res.ok) throw new Error(`${res.status} ${res.statusText}`);
+        const cd = res.headers.get('content-disposition') || '';
+        const m = /filename="([^"]+)"/.exec(cd);
+        saveBlob(await res.blob(), m ? m[1] : 'download');
+      } catch (e) {
+        setStatus(`download failed: ${e.message}`, true);
+      }
+    });
+  }
+
   async function api(method, path, body) {
-    const opt = { method, headers: { Accept: 'application/json' } };
+    const opt = { method, headers: Object.assign({ Accept: 'application/json' }, authHeaders()) };
     if (body !== undefined) {
       opt.headers['Content-Type'] = 'application/json';
       opt.body = JSON.stringify(body);
@@ -89,6 +138,7 @@
     } catch (_) {
       data = null;
     }
+    if (res.status === 401 && $('api-token')) $('api-token').closest('.token').classList.add('needed');
     if (!res.ok) {
       const e = data && data.error ? data.error : { code: `http_${res.status}`, message: text.slice(0, 300) || res.statusText };
       throw new ApiError(e.code, e.message, e.field, res.status);
@@ -971,7 +1021,11 @@
     jobId = Number(jobId);
     const changed = state.snapJobId !== jobId;
     state.snapJobId = jobId;
-    if (changed) state.snapCentreMm = null;
+    if (changed) {
+      state.snapCentreMm = null;
+      state.snapCentreAuto = true;
+      $('snap-follow').checked = true;
+    }
     $('snap-job').value = String(jobId);
     for (const tr of document.querySelectorAll('#case-table tbody tr')) tr.classList.toggle('sel', Number(tr.dataset.job) === jobId);
     let job = state.jobs.get(jobId);
@@ -1050,27 +1104,37 @@
     return job._bounds;
   }
 
-  // Where to look by default: the densest cluster of broken bonds at the end of the run, else the
-  // crack (gap between neighbouring fragments of one sheet) nearest mid-length, where
-  // delamination starts. Fixed per job so the slider does not move the window.
-  function defaultCentre(snaps, b, winMm) {
-    const last = snaps[snaps.length - 1];
-    const broken = last.broken || [];
+  // Where to look: the window of the chosen width holding the most broken bonds *in the frame
+  // shown* (so the window follows the damage as the slider moves), centred on their mean; in a
+  // frame without damage, the crack (gap between neighbouring fragments of one sheet) nearest
+  // mid-length, where delamination starts. A click on the overview fixes the centre instead.
+  function damageCentre(snap, b, winMm) {
+    const broken = snap.broken || [];
     if (broken.length > 0) {
-      const bins = new Map();
-      broken.forEach((seg, i) => {
-        const m = bondMark(seg, (last.broken_kind || [])[i] === 1 ? 1 : 0, b.bondMm, b.pvbMid);
-        const x = (m[0] + m[2]) / 2;
-        const k = Math.floor((x - b.x0) / winMm);
-        const e = bins.get(k) || { n: 0, sum: 0 };
-        e.n += 1;
-        e.sum += x;
-        bins.set(k, e);
-      });
-      let best = null;
-      for (const e of bins.values()) if (!best || e.n > best.n) best = e;
-      return best.sum / best.n;
+      const xs = broken
+        .map((seg, i) => {
+          const m = bondMark(seg, (snap.broken_kind || [])[i] === 1 ? 1 : 0, b.bondMm, b.pvbMid);
+          return (m[0] + m[2]) / 2;
+        })
+        .sort((p, q) => p - q);
+      // sliding window over the sorted abscissae: most bonds within winMm
+      let best = [0, 0];
+      let sum = 0;
+      let bestSum = xs[0];
+      for (let lo = 0, hi = 0; hi < xs.length; hi++) {
+        sum += xs[hi];
+        while (xs[hi] - xs[lo] > winMm) sum -= xs[lo++];
+        if (hi - lo > best[1] - best[0]) {
+          best = [lo, hi];
+          bestSum = sum;
+        }
+      }
+      return bestSum / (best[1] - best[0] + 1);
     }
+    return null;
+  }
+
+  function defaultCentre(snaps, b, winMm) {
     const mid = (b.x0 + b.x1) / 2;
     const frags = (snaps[0].fragments || []).slice().sort((p, q) => p[1] - q[1] || p[0] - q[0]);
     let best = mid;
@@ -1203,7 +1267,11 @@
     state.overviewView = vo;
     // Detail: a window of the chosen width around the centre, interlayer in the middle.
     const winMm = Number($('snap-window').value) || 10;
-    if (state.snapCentreMm === null) state.snapCentreMm = defaultCentre(snaps, b, winMm);
+    if (state.snapCentreAuto !== false) {
+      // follow the damage of this frame; before any damage, the crack nearest mid-length
+      const c = damageCentre(snap, b, winMm);
+      state.snapCentreMm = c !== null ? c : defaultCentre(snaps, b, winMm);
+    }
     const d = sizeCanvas(de, 380);
     const sD = d.w / winMm;
     const vd = { x0: state.snapCentreMm - winMm / 2, y0: b.pvbMid - d.h / sD / 2, s: sD, bondMm: b.bondMm, pvbMid: b.pvbMid };
@@ -1234,11 +1302,17 @@
     $('snap-prev').addEventListener('click', () => setSnapIndex(state.snapIndex - 1));
     $('snap-next').addEventListener('click', () => setSnapIndex(state.snapIndex + 1));
     $('snap-window').addEventListener('change', drawSnapshot);
+    $('snap-follow').addEventListener('change', (e) => {
+      state.snapCentreAuto = e.target.checked;
+      drawSnapshot();
+    });
     $('snap-overview').addEventListener('click', (e) => {
       const v = state.overviewView;
       if (!v) return;
       const r = e.currentTarget.getBoundingClientRect();
       state.snapCentreMm = v.x0 + (e.clientX - r.left) / v.s;
+      state.snapCentreAuto = false;
+      $('snap-follow').checked = false;
       drawSnapshot();
     });
   }
@@ -1261,6 +1335,7 @@
   // ---------- start ----------
 
   async function start() {
+    initToken();
     initTabs();
     initForm();
     initSnapshot();

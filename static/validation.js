@@ -14,7 +14,8 @@
   let timer = null;
 
   async function api(method, path, body, contentType) {
-    const opt = { method, headers: {} };
+    // the page's API token, if one is set in the header (app.js)
+    const opt = { method, headers: Object.assign({}, window.fraglamAuthHeaders ? window.fraglamAuthHeaders() : {}) };
     if (body !== undefined) {
       opt.headers['content-type'] = contentType || 'application/json';
       opt.body = contentType ? body : JSON.stringify(body);
@@ -276,6 +277,107 @@
     plots.push(u);
   }
 
+
+  // ---------- one diagnosis in full (GET /api/diagnoses/{id}): verdict kind, effects and inputs
+  // in separate tables, per candidate the fitted values with their 95 % interval (or "not
+  // identifiable") and bound hits, significance against the baseline and against the best
+  // alternative, the confusable candidates and the measurement that would tell them apart.
+  const diagFull = new Map(); // diagnosis id -> result (null while being fetched)
+  const EQUAL_DELTA_BIC = 2; // src/analysis/verdict.rs: closer than this in dBIC = a tie
+
+  // dBIC against the best other tested candidate, and significance against it: from the
+  // diagnosis when it reports them (`delta_bic_vs_best_alternative`,
+  // `significant_vs_best_alternative`), else computed here the same way.
+  function versusBest(all) {
+    const tested = all.filter((c) => c.refined !== false && c.sensitive !== false && Number.isFinite(c.delta_bic));
+    for (const c of all) {
+      if (c.significant_vs_best_alternative !== undefined && c.delta_bic_vs_best_alternative !== undefined) {
+        c._vsBest = { name: c.best_alternative || null, diff: c.delta_bic_vs_best_alternative, sig: !!c.significant_vs_best_alternative, from: 'diagnosis' };
+        continue;
+      }
+      if (!tested.includes(c)) {
+        c._vsBest = null;
+        continue;
+      }
+      let other = null;
+      for (const o of tested) if (o !== c && (!other || o.delta_bic < other.delta_bic)) other = o;
+      const diff = other ? c.delta_bic - other.delta_bic : NaN;
+      c._vsBest = { name: other ? other.effect : null, diff, sig: !!c.significant && (!other || diff < -EQUAL_DELTA_BIC), from: 'page' };
+    }
+  }
+
+  function fittedCell(c) {
+    const td = el('td', {});
+    (c.fitted || []).forEach((f, k) => {
+      if (k) td.append(el('br'));
+      const u = !f.unit || f.unit === '1' ? '' : ' ' + f.unit;
+      const v = Number.isFinite(f.value) ? f.value.toPrecision(4) : '–';
+      td.append(document.createTextNode(`${f.name} = ${v}${u}`));
+      if (f.nominal !== undefined && f.nominal !== null) td.append(el('span', { class: 'muted' }, ` (nominal ${f.nominal})`));
+      const iv = f.interval;
+      if (iv && Array.isArray(iv) && iv.length === 2) td.append(document.createTextNode(` [${iv.map((x) => Number(x).toPrecision(3)).join(', ')}]`));
+      else if (iv && typeof iv === 'object') {
+        if (iv.identifiable === false) td.append(el('span', { class: 'v-ni', title: 'the misfit hardly changes across the window: the data do not fix this value' }, ' not identifiable'));
+        else {
+          const lo = iv.open_lo ? `≤ ${Number(f.min).toPrecision(3)}` : Number(iv.lo).toPrecision(3);
+          const hi = iv.open_hi ? `≥ ${Number(f.max).toPrecision(3)}` : Number(iv.hi).toPrecision(3);
+          td.append(document.createTextNode(` ${Math.round(100 * (iv.level || 0.95))} % [${lo}, ${hi}]`));
+        }
+      }
+      if (f.at_bound) td.append(el('span', { class: 'v-flag', title: `search window [${f.min}, ${f.max}]: the optimum may lie beyond` }, ' ⚠ on a bound'));
+    });
+    return td;
+  }
+
+  function candidateTable(title, list) {
+    const wrap = el('div', {});
+    wrap.append(el('h4', {}, title));
+    if (!list.length) {
+      wrap.append(el('p', { class: 'muted' }, 'none tried'));
+      return wrap;
+    }
+    if (list.some((c) => c._vsBest === undefined)) versusBest(list);
+    const t = el('table', { class: 'v-table' });
+    const h = el('tr', {});
+    h.append(...['#', title === 'Effects' ? 'effect' : 'input', 'fitted (95 % interval)', 'error left', 'share of misfit', 'ΔBIC vs baseline', 'significant vs baseline', 'ΔBIC vs best alternative', 'significant vs best alternative'].map((x) => el('th', {}, x)));
+    t.append(h);
+    list.forEach((c) => {
+      const tr = el('tr', {});
+      const vb = c._vsBest;
+      const vbText = vb && Number.isFinite(vb.diff) ? `${vb.diff.toFixed(1)} (vs ${vb.name})` : vb ? '– (no other)' : '–';
+      const sigBest = vb ? (vb.sig ? 'yes' : 'no') : '–';
+      tr.append(el('td', {}, c.rank === undefined ? '' : String(c.rank)), el('td', { title: c.description || '' }, c.effect), fittedCell(c), el('td', {}, pct(c.error_left)),
+        el('td', {}, pct(c.share_of_misfit)), el('td', {}, Number.isFinite(c.delta_bic) ? c.delta_bic.toFixed(1) : '–'), el('td', {}, c.significant ? 'yes' : 'no'),
+        el('td', { title: vb && vb.from === 'page' ? 'computed on the page from the candidates\' ΔBIC' : '' }, vbText), el('td', { class: vb && vb.sig ? 'v-sig' : '' }, sigBest));
+      if (c.sensitive === false) tr.title = 'every trial gave the same misfit: the measurements do not see this';
+      t.append(tr);
+    });
+    wrap.append(t);
+    return wrap;
+  }
+
+  function renderDiagnosis(box, r) {
+    const head = el('p', {});
+    if (r.verdict_kind) head.append(el('span', { class: `v-kind ${r.verdict_kind}`, id: 'v-verdict-kind' }, r.verdict_kind.replace(/_/g, ' ')));
+    head.append(document.createTextNode(r.verdict || ''));
+    box.append(head);
+    box.append(el('p', { class: 'muted' }, `baseline error ${pct(r.baseline_error)}, noise level ${pct(r.noise_level)}, ${r.simulations || 0} simulations`));
+    const all = (r.candidates || []).concat(r.inputs || []);
+    versusBest(all); // against the best of effects and inputs together
+    const effects = (r.candidates || []).filter((c) => c.class !== 'input');
+    const inputs = (r.inputs || []).concat((r.candidates || []).filter((c) => c.class === 'input'));
+    const row = el('div', { class: 'v-row' });
+    row.append(candidateTable('Effects', effects), candidateTable('Inputs (the measurement\'s conditions)', inputs));
+    box.append(row);
+    if ((r.equals || []).length) box.append(el('p', { id: 'v-confusable' }, `Confusable with ${r.best}: ${r.equals.join(', ')} (ΔBIC within ${EQUAL_DELTA_BIC}): these data cannot tell them apart.`));
+    const ds = r.discrimination;
+    if (ds) {
+      const p = el('p', { id: 'v-discriminate' });
+      p.append(el('b', {}, 'Discriminating measurement: '), document.createTextNode(ds.words || `${ds.between.join(' vs ')}: measure at ${ds.condition} (${Number(ds.separation_sigma).toFixed(1)} σ apart there, ${Number(ds.measured_separation_sigma).toFixed(1)} σ under the measured conditions)`));
+      box.append(p);
+    }
+  }
+
   function render(s) {
     destroy();
     body.innerHTML = '';
@@ -359,40 +461,52 @@
     body.append(dsec);
     const lastModel = versions.length ? versions[versions.length - 1].model_id : null;
     if (lastModel) {
+      // search options (empty = the server's defaults); errors name the field like the API
+      const opts = el('span', { class: 'v-bar' });
+      const dCand = el('input', { id: 'v-d-candidates', placeholder: 'all effects', size: 16, title: 'comma-separated effect names' });
+      const dInputs = el('input', { id: 'v-d-inputs', placeholder: 'all inputs', size: 12, title: 'comma-separated input names, or "none"' });
+      const dGrid = el('input', { id: 'v-d-grid', type: 'number', min: '3', max: '50', placeholder: 'default', size: 4 });
+      const dSeeds = el('input', { id: 'v-d-seeds', type: 'number', min: '1', placeholder: 'default', size: 4 });
+      [['candidates', dCand], ['inputs', dInputs], ['grid points', dGrid], ['seeds', dSeeds]].forEach(([l, i]) => field(opts, l, i));
+      const names = (t) => t.split(',').map((x) => x.trim()).filter(Boolean);
       const b = el('button', { type: 'button', id: 'v-diagnose' }, `Diagnose version ${versions.length}`);
+      const dErr = el('div', { class: 'error', role: 'alert', id: 'v-d-error' });
+      dErr.hidden = true;
       b.onclick = async () => {
+        dErr.hidden = true;
+        const req = { study_id: s.id, model_id: lastModel };
+        if (dCand.value.trim()) req.candidates = names(dCand.value);
+        if (dInputs.value.trim()) req.inputs = dInputs.value.trim() === 'none' ? [] : names(dInputs.value);
+        if (dGrid.value.trim()) req.grid_points = Number(dGrid.value);
+        if (dSeeds.value.trim()) {
+          req.seeds = Number(dSeeds.value);
+          req.screen_seeds = Math.min(req.seeds, Number(dSeeds.value));
+        }
         try {
-          await api('POST', '/api/diagnoses', { study_id: s.id, model_id: lastModel });
+          await api('POST', '/api/diagnoses', req);
           refresh();
         } catch (e) {
-          msg.textContent = e.message;
+          showError(dErr, e);
         }
       };
-      dsec.append(b);
+      dsec.append(opts, b, dErr);
     }
     (s.diagnoses || []).slice().reverse().forEach((d) => {
       const box = el('div', { class: 'v-diag-box' });
       box.append(el('p', {}, `Diagnosis #${d.id}: ${d.status}${d.status === 'running' ? ` ${Math.round(100 * d.progress)} %` : ''}${d.verdict ? ' — ' + d.verdict : ''}${d.error ? ' — ' + d.error : ''}`));
-      if (d.ranking) {
-        const t = el('table', { class: 'v-table' });
-        const h = el('tr', {});
-        h.append(...['#', 'effect', 'fitted', 'error left', 'share of misfit', 'ΔBIC', 'significant'].map((x) => el('th', {}, x)));
-        t.append(h);
-        d.ranking.forEach((c) => {
-          const tr = el('tr', {});
-          // interval and bound hits when the diagnosis reports them
-          const fitted = (c.fitted || []).map((f) => {
-            const u = f.unit === '1' ? '' : ' ' + f.unit;
-            let t = `${f.name} = ${f.value.toPrecision(4)}${u}`;
-            if (Array.isArray(f.interval) && f.interval.length === 2) t += ` [${f.interval.map((x) => Number(x).toPrecision(3)).join(', ')}]`;
-            if (f.at_bound) t += ` ⚠ at ${typeof f.at_bound === 'string' ? f.at_bound + ' ' : ''}bound`;
-            return t;
-          }).join(', ');
-          tr.append(el('td', {}, c.rank), el('td', {}, c.effect), el('td', {}, fitted), el('td', {}, pct(c.error_left)),
-            el('td', {}, pct(c.share_of_misfit)), el('td', {}, Number.isFinite(c.delta_bic) ? c.delta_bic.toFixed(1) : '–'), el('td', {}, c.significant ? 'yes' : 'no'));
-          t.append(tr);
-        });
-        box.append(t);
+      const full = d.status === 'done' ? diagFull.get(d.id) : null;
+      if (full) renderDiagnosis(box, full);
+      else if (d.ranking) box.append(candidateTable('Effects', d.ranking.map((c) => Object.assign({ class: 'effect', refined: true, sensitive: true }, c))));
+      if (d.status === 'done' && !diagFull.has(d.id)) {
+        diagFull.set(d.id, null);
+        api('GET', `/api/diagnoses/${d.id}`)
+          .then((j) => {
+            if (j.result) {
+              diagFull.set(d.id, j.result);
+              refresh();
+            }
+          })
+          .catch(() => diagFull.delete(d.id));
       }
       const added = versions.some((v) => (v.model_name || '').includes(' + ' + d.best + ' ('));
       if (d.best && !added) {

@@ -105,6 +105,34 @@ impl Server {
         )
     }
 
+    /// POST a CSV measurement upload (`query` names it and gives its conditions).
+    fn upload(&self, query: &str, csv: &str) -> (u16, Value) {
+        let mut s = TcpStream::connect(&self.addr).expect("connect");
+        s.set_read_timeout(Some(WAIT)).unwrap();
+        write!(
+            s,
+            "POST /api/measurements?{query} HTTP/1.1\r\nHost: {}\r\nContent-Type: text/csv\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{csv}",
+            self.addr,
+            csv.len()
+        )
+        .unwrap();
+        let mut raw = String::new();
+        s.read_to_string(&mut raw).expect("read response");
+        let (head, body) = raw.split_once("\r\n\r\n").unwrap_or((&raw, ""));
+        let status = head
+            .split_whitespace()
+            .nth(1)
+            .and_then(|c| c.parse().ok())
+            .unwrap_or(0);
+        (status, serde_json::from_str(body).unwrap_or(Value::Null))
+    }
+
+    fn post_id(&self, path: &str, body: Value) -> i64 {
+        let (st, v) = self.call("POST", path, &body.to_string());
+        assert!(st == 201 || st == 202, "POST {path}: {st} {v}");
+        v["id"].as_i64().unwrap_or_else(|| panic!("no id: {v}"))
+    }
+
     fn job(&self, id: i64) -> Value {
         let (st, v) = self.call("GET", &format!("/api/jobs/{id}"), "");
         assert_eq!(st, 200, "{v}");
@@ -146,6 +174,14 @@ fn a_job_survives_a_killed_server_and_finishes_after_restart() {
 
     let mut a = start(&db);
     assert!(db.exists(), "the database and its folder are created");
+    // one id sequence per resource (migrations/0200_document_ids.sql): models 1, 2 and
+    // measurement 1, not 1, 2, 3
+    let csv = "displacement_mm,force_n\n0.5,10\n1.0,12\n1.5,13\n2.0,14\n";
+    let meas_q = "name=m1&test=mtct&n50=20";
+    assert_eq!(a.post_id("/api/models", json!({"name": "a"})), 1);
+    assert_eq!(a.post_id("/api/models", json!({"name": "b"})), 2);
+    let (st, m) = a.upload(meas_q, csv);
+    assert_eq!((st, m["id"].as_i64()), (201, Some(1)), "{m}");
     let short = submit(
         &a,
         json!({"test": "mtct", "resolution": "coarse", "displacement_mm": 3}),
@@ -189,6 +225,20 @@ fn a_job_survives_a_killed_server_and_finishes_after_restart() {
     let after = b.job(short);
     assert_eq!(after["status"], "done");
     assert_eq!(after["result"], before["result"]);
+    // the documents keep their ids and each sequence goes on where it was
+    let (st, m2) = b.call("GET", "/api/models/2", "");
+    assert_eq!((st, m2["name"].as_str()), (200, Some("b")), "{m2}");
+    let (st, _) = b.call("GET", "/api/measurements/1", "");
+    assert_eq!(st, 200);
+    assert_eq!(b.post_id("/api/models", json!({"name": "c"})), 3);
+    let (st, m) = b.upload(meas_q, csv);
+    assert_eq!((st, m["id"].as_i64()), (201, Some(2)), "{m}");
+    // jobs keep their own sequence: the next after the two simulations
+    let third = submit(
+        &b,
+        json!({"test": "mtct", "resolution": "coarse", "displacement_mm": 3}),
+    );
+    assert_eq!(third, long + 1);
 
     // SIGTERM: a clean stop
     let st = Command::new("kill")

@@ -41,6 +41,12 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         "0100_sweeps",
         include_str!("../../migrations/0100_sweeps.sql"),
     ),
+    // one id sequence per document kind (measurements, models, studies)
+    (
+        200,
+        "0200_document_ids",
+        include_str!("../../migrations/0200_document_ids.sql"),
+    ),
 ];
 
 /// How long a writer waits for the lock before giving up (the engine never holds it).
@@ -854,7 +860,8 @@ impl Store {
 
     // ---- documents (measurements, models, studies: the validation loop's records) ----
 
-    /// Store a JSON document of a kind; returns its id.
+    /// Store a JSON document of a kind; returns its id, the next in that kind's own sequence
+    /// (migrations/0200_document_ids.sql; the write lock makes MAX + 1 safe).
     pub fn insert_document(
         &self,
         kind: &str,
@@ -862,11 +869,16 @@ impl Store {
         body: &serde_json::Value,
     ) -> Result<i64> {
         self.write(|tx| {
-            tx.execute(
-                "INSERT INTO documents (kind, name, body) VALUES (?1, ?2, ?3)",
-                params![kind, name, body.to_string()],
+            let id: i64 = tx.query_row(
+                "SELECT COALESCE(MAX(kind_id), 0) + 1 FROM documents WHERE kind = ?1",
+                params![kind],
+                |r| r.get(0),
             )?;
-            Ok(tx.last_insert_rowid())
+            tx.execute(
+                "INSERT INTO documents (kind, kind_id, name, body) VALUES (?1, ?2, ?3, ?4)",
+                params![kind, id, name, body.to_string()],
+            )?;
+            Ok(id)
         })
     }
 
@@ -874,7 +886,7 @@ impl Store {
     pub fn update_document(&self, kind: &str, id: i64, body: &serde_json::Value) -> Result<bool> {
         self.write(|tx| {
             let n = tx.execute(
-                "UPDATE documents SET body = ?3, updated_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?1 AND kind = ?2",
+                "UPDATE documents SET body = ?3, updated_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE kind_id = ?1 AND kind = ?2",
                 params![id, kind, body.to_string()],
             )?;
             Ok(n > 0)
@@ -886,7 +898,7 @@ impl Store {
         self.with(|c| {
             let d = c
                 .query_row(
-                    "SELECT id, kind, name, body, created_at, updated_at FROM documents WHERE id = ?1 AND kind = ?2",
+                    "SELECT kind_id, kind, name, body, created_at, updated_at FROM documents WHERE kind_id = ?1 AND kind = ?2",
                     params![id, kind],
                     document_from_row,
                 )
@@ -899,8 +911,8 @@ impl Store {
     pub fn list_documents(&self, kind: &str, limit: i64, offset: i64) -> Result<Vec<Document>> {
         self.with(|c| {
             let mut st = c.prepare(
-                "SELECT id, kind, name, body, created_at, updated_at FROM documents WHERE kind = ?1
-                 ORDER BY id DESC LIMIT ?2 OFFSET ?3",
+                "SELECT kind_id, kind, name, body, created_at, updated_at FROM documents WHERE kind = ?1
+                 ORDER BY kind_id DESC LIMIT ?2 OFFSET ?3",
             )?;
             let rows = st
                 .query_map(params![kind, limit, offset], document_from_row)?
@@ -1259,10 +1271,91 @@ mod tests {
     #[test]
     fn migrations_apply_once_and_folder_is_created() {
         let (dir, s) = store();
-        assert_eq!(s.schema_versions().unwrap(), vec![1, 2, 100]);
+        assert_eq!(s.schema_versions().unwrap(), vec![1, 2, 100, 200]);
         drop(s);
         let s = Store::open(&dir.path().join("sub/t.db")).unwrap();
-        assert_eq!(s.schema_versions().unwrap(), vec![1, 2, 100]);
+        assert_eq!(s.schema_versions().unwrap(), vec![1, 2, 100, 200]);
+    }
+
+    /// Migration 200 on a database written before it: documents of three kinds shared one id
+    /// sequence; they keep their ids, and new ones continue each kind's own sequence.
+    #[test]
+    fn document_ids_per_kind_keep_the_stored_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.db");
+        {
+            let c = Connection::open(&path).unwrap();
+            c.execute_batch(
+                "CREATE TABLE schema_migrations (version INTEGER PRIMARY KEY, name TEXT NOT NULL,
+                     applied_at TEXT NOT NULL DEFAULT 'x');",
+            )
+            .unwrap();
+            for &(v, name, sql) in MIGRATIONS.iter().filter(|m| m.0 < 200) {
+                c.execute_batch(sql).unwrap();
+                c.execute(
+                    "INSERT INTO schema_migrations (version, name) VALUES (?1, ?2)",
+                    params![v, name],
+                )
+                .unwrap();
+            }
+            // the shared sequence: measurement 1, model 2, study 3, measurement 4
+            for (kind, n) in [
+                ("measurement", 1),
+                ("model", 2),
+                ("study", 3),
+                ("measurement", 4),
+            ] {
+                c.execute(
+                    "INSERT INTO documents (id, kind, name, body) VALUES (?1, ?2, ?3, ?4)",
+                    params![n, kind, format!("{kind}{n}"), format!("{{\"n\":{n}}}")],
+                )
+                .unwrap();
+            }
+        }
+        let s = Store::open(&path).unwrap();
+        for (kind, n) in [
+            ("measurement", 1),
+            ("model", 2),
+            ("study", 3),
+            ("measurement", 4),
+        ] {
+            let d = s.document(kind, n).unwrap().unwrap();
+            assert_eq!(
+                (d.id, d.name.as_deref()),
+                (n, Some(format!("{kind}{n}").as_str()))
+            );
+        }
+        assert!(
+            s.document("model", 1).unwrap().is_none(),
+            "ids are per kind"
+        );
+        // new documents: the next id of their own kind
+        assert_eq!(s.insert_document("model", None, &json!({})).unwrap(), 3);
+        assert_eq!(s.insert_document("study", None, &json!({})).unwrap(), 4);
+        assert_eq!(
+            s.insert_document("measurement", None, &json!({})).unwrap(),
+            5
+        );
+        assert_eq!(
+            s.insert_document("comparison_set", None, &json!({}))
+                .unwrap(),
+            1
+        );
+        assert!(s.update_document("model", 3, &json!({"v": 2})).unwrap());
+        assert_eq!(s.document("model", 3).unwrap().unwrap().body, r#"{"v":2}"#);
+        assert_eq!(s.document("study", 3).unwrap().unwrap().body, r#"{"n":3}"#);
+        let ids: Vec<i64> = s
+            .list_documents("measurement", 10, 0)
+            .unwrap()
+            .iter()
+            .map(|d| d.id)
+            .collect();
+        assert_eq!(ids, vec![5, 4, 1]);
+        drop(s);
+        // restart: applied once, sequences continue
+        let s = Store::open(&path).unwrap();
+        assert_eq!(s.schema_versions().unwrap(), vec![1, 2, 100, 200]);
+        assert_eq!(s.insert_document("model", None, &json!({})).unwrap(), 4);
     }
 
     #[test]
