@@ -10,6 +10,8 @@
   if (!root || typeof uPlot === 'undefined') return;
   const COLOURS = ['#7f7f7f', '#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#8c564b'];
   let plots = [];
+  // hook for the browser test (tests/browser/drive.js)
+  window.fraglamValidation = { plots: () => plots };
   let current = null;
   let timer = null;
 

@@ -21,8 +21,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 const CHROMIUM: &str = "/usr/bin/chromium";
-/// Whole browser run: start-up, a 4-case coarse sweep to 3 mm (seconds on 2 cores), checks.
-const DRIVER_TIMEOUT_S: u64 = 300;
+/// Whole browser run: start-up, a 4-case coarse sweep to 3 mm (seconds on 2 cores), a coarse
+/// comparison and a one-effect, one-input diagnosis (tens of seconds), checks.
+const DRIVER_TIMEOUT_S: u64 = 600;
 const SERVER_START_TIMEOUT_S: u64 = 30;
 
 /// Kills the server when the test ends, pass or fail.

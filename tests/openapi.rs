@@ -399,3 +399,98 @@ async fn documented_error_answers() {
     assert_eq!(resp.status(), StatusCode::MISDIRECTED_REQUEST);
     assert!(doc["paths"]["/api/jobs"]["get"]["responses"]["421"].is_object());
 }
+
+/// Every operation has a schema for each answer it documents with a body, every POST that
+/// reads a body has a request schema for each content type it takes (the bodyless ones are the
+/// cancel and resubmit actions, which must then document no body), and the result routes that
+/// negotiate CSV document it (issue 15).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_operation_has_request_and_response_schemas() {
+    let (_dir, _state, router) = service();
+    let doc = call(&router, "get", "/api/openapi.json", "").await.json();
+    let resolve = |v: &Value| -> Value {
+        match v["$ref"].as_str() {
+            Some(r) => doc.pointer(&r[1..]).cloned().unwrap_or(Value::Null),
+            None => v.clone(),
+        }
+    };
+    let mut checked = 0;
+    for (path, method) in documented(&doc) {
+        let op = &doc["paths"][&path][&method];
+        let what = format!("{} {path}", method.to_uppercase());
+        let responses = op["responses"].as_object().unwrap();
+        assert!(
+            responses.keys().any(|k| k.starts_with('2')),
+            "{what}: no success answer"
+        );
+        for (code, r) in responses {
+            let r = resolve(r);
+            let content = r["content"].as_object();
+            if code.starts_with('2') {
+                assert!(
+                    content.is_some_and(|c| !c.is_empty()),
+                    "{what} {code}: no content"
+                );
+            }
+            for (ctype, c) in content.into_iter().flatten() {
+                assert!(c["schema"].is_object(), "{what} {code} {ctype}: no schema");
+            }
+        }
+        if method == "post" {
+            let bodyless = path.ends_with("/cancel") || path.ends_with("/resubmit");
+            let body = &op["requestBody"];
+            if bodyless {
+                assert!(
+                    body.is_null(),
+                    "{what}: an action without a body documents one"
+                );
+            } else {
+                let content = resolve(body)["content"].as_object().cloned();
+                let content = content.unwrap_or_else(|| panic!("{what}: no request schema"));
+                assert!(!content.is_empty(), "{what}: empty request content");
+                for (ctype, c) in &content {
+                    assert!(c["schema"].is_object(), "{what} {ctype}: no request schema");
+                }
+            }
+        }
+        checked += 1;
+    }
+    assert!(checked >= 30, "only {checked} operations");
+    for (path, table) in fraglam::service::openapi::NEGOTIATED {
+        let op = &doc["paths"][path]["get"];
+        assert!(
+            op["responses"]["200"]["content"]["text/csv"]["schema"].is_object(),
+            "{path}: CSV answer not documented"
+        );
+        assert!(
+            op["parameters"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|p| p["name"] == "format"),
+            "{path}: no format parameter"
+        );
+        assert!(doc["paths"][table]["get"].is_object(), "{table} missing");
+        // the live route: CSV asked for an unknown id is the documented 404 in the error shape
+        let uri = format!("{}?format=csv", path.replace("{id}", UNKNOWN_ID));
+        let a = call(&router, "get", &uri, "").await;
+        assert_eq!(a.status, StatusCode::NOT_FOUND, "{uri}: {}", a.text());
+        assert!(
+            a.json()["error"]["code"] == "not_found",
+            "{uri}: {}",
+            a.text()
+        );
+        let a = call(
+            &router,
+            "get",
+            &format!("{}?format=xml", path.replace("{id}", "1")),
+            "",
+        )
+        .await;
+        assert_eq!(a.status, StatusCode::BAD_REQUEST, "{path}: {}", a.text());
+        assert!(
+            documented_answer(&doc, op, a.status).is_some(),
+            "{path}: 400 not documented"
+        );
+    }
+}

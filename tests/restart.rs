@@ -177,7 +177,7 @@ fn a_job_survives_a_killed_server_and_finishes_after_restart() {
     // one id sequence per resource (migrations/0200_document_ids.sql): models 1, 2 and
     // measurement 1, not 1, 2, 3
     let csv = "displacement_mm,force_n\n0.5,10\n1.0,12\n1.5,13\n2.0,14\n";
-    let meas_q = "name=m1&test=mtct&n50=20";
+    let meas_q = "name=m1&test=mtct&n50=20&uncertainty=1";
     assert_eq!(a.post_id("/api/models", json!({"name": "a"})), 1);
     assert_eq!(a.post_id("/api/models", json!({"name": "b"})), 2);
     let (st, m) = a.upload(meas_q, csv);

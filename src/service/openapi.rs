@@ -94,6 +94,7 @@ pub fn document() -> Value {
         }
     }
     let mut paths = Value::Object(paths);
+    add_csv_negotiation(&mut paths);
     add_shared_errors(&mut paths);
     json!({
         "openapi": "3.0.3",
@@ -102,6 +103,40 @@ pub fn document() -> Value {
         "paths": paths,
         "components": {"schemas": schemas(), "responses": shared_responses()}
     })
+}
+
+/// The result routes that also answer CSV (src/service/negotiate.rs), with the table they give.
+pub const NEGOTIATED: [(&str, &str); 4] = [
+    ("/api/jobs/{id}", "/api/jobs/{id}/export/curve"),
+    ("/api/sweeps/{id}", "/api/sweeps/{id}/export/metrics"),
+    ("/api/sweeps/{id}/curves", "/api/sweeps/{id}/export/curves"),
+    ("/api/studies/{id}", "/api/studies/{id}/export/errors"),
+];
+
+/// `?format=csv` and `Accept: text/csv` on the result routes: the `format` parameter, the CSV
+/// answer and the 400 of a bad format.
+fn add_csv_negotiation(paths: &mut Value) {
+    for (path, table) in NEGOTIATED {
+        let Some(op) = paths.get_mut(path).and_then(|p| p.get_mut("get")) else {
+            continue;
+        };
+        let note = format!(
+            " With `?format=csv`, or `Accept: text/csv` preferred to application/json, the answer is the CSV table of `GET {table}` instead (`?format=json` or no preference: this JSON)."
+        );
+        let d = op["description"].as_str().unwrap_or("").to_string();
+        op["description"] = json!(format!("{d}{note}").trim_start());
+        let params = op["parameters"].as_array().cloned().unwrap_or_default();
+        let mut params = params;
+        params.push(query(
+            "format",
+            "json (default) or csv",
+            json!({"type": "string", "enum": ["csv", "json"]}),
+        ));
+        op["parameters"] = Value::Array(params);
+        op["responses"]["200"]["content"]["text/csv"] = json!({"schema": {"type": "string",
+            "description": format!("RFC 4180, one header row: the table of GET {table}")}});
+        op["responses"]["400"] = err_because("`bad_query`: `format` is neither csv nor json");
+    }
 }
 
 /// Operations (method keys) of a path item.

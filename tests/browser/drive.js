@@ -103,6 +103,18 @@ async function main() {
     const hasUplot = await page.evaluate(() => typeof window.uPlot === 'function');
     if (!hasUplot) fail('vendored uPlot did not load');
 
+    // 0. The API token field: once set, the page's API requests carry it as a bearer token
+    // (this server has no token, so it ignores the header; the 401 path is tested in guard.rs).
+    await page.fill('#api-token', 't0ken');
+    await page.dispatchEvent('#api-token', 'change');
+    await guard(page.waitForFunction(() => document.getElementById('status').textContent === 'token set'));
+    // the next API request (the sweep list is polled every few seconds)
+    const authReq = await guard(page.waitForRequest((r) => new URL(r.url()).pathname.startsWith('/api/'), { timeout: 10000 }));
+    const authSeen = authReq.headers().authorization || '';
+    if (authSeen !== 'Bearer t0ken') fail(`an API request after setting the token carried authorization "${authSeen}"`);
+    await page.fill('#api-token', '');
+    await page.dispatchEvent('#api-token', 'change');
+
     // 1. Bad input: the API's error is shown next to the form, naming the field.
     await page.fill('#f-n50', '10, -5');
     expect422 = true;
@@ -241,6 +253,35 @@ async function main() {
     if (marker.length !== 1 || marker[0] !== `${snapJob}:${nSnaps - 1}`) fail(`curve marker ${JSON.stringify(marker)}, expected job ${snapJob} snapshot ${nSnaps - 1}`);
     const scale = await page.evaluate(() => [document.getElementById('snap-detail').dataset.scaleMm, document.getElementById('snap-overview').dataset.scaleMm].map(Number));
     if (!(scale[0] > 0 && scale[1] > scale[0])) fail(`scale bars ${scale} mm (detail, overview)`);
+    // The detail window follows the damage: on the case with the most broken bonds at the end,
+    // the window (of the chosen width, centred where the page put it) holds as many broken bonds
+    // as the best window found here by brute force over every bond's position.
+    const best = await page.evaluate(async (ids) => {
+      let top = null;
+      for (const id of ids) {
+        const j = await (await fetch(`/api/jobs/${id}`)).json();
+        const s = j.result.snapshots;
+        const n = (s[s.length - 1].broken || []).length;
+        if (!top || n > top.n) top = { id, n };
+      }
+      return top;
+    }, sweep.cases.map((c) => c.job_id));
+    if (!best || best.n === 0) fail('no case has broken bonds at its last snapshot: nothing for the window to follow');
+    await page.selectOption('#snap-job', String(best.id));
+    await guard(page.waitForFunction((id) => (document.getElementById('snap-detail').dataset.drawn || '').startsWith(`${id}:`), best.id));
+    await page.fill('#snap-slider', String(nSnaps - 1));
+    await guard(page.waitForFunction((n) => document.getElementById('snap-detail').dataset.drawn.endsWith(`:${n - 1}`), nSnaps));
+    const follow = await page.evaluate(() => {
+      const st = window.fraglam.state;
+      const snaps = st.jobs.get(st.snapJobId).result.snapshots;
+      const snap = snaps[st.snapIndex];
+      const w = Number(document.getElementById('snap-window').value);
+      const xs = (snap.broken || []).map((b) => (b[0] + b[2]) / 2);
+      const inWin = (c) => xs.filter((x) => Math.abs(x - c) <= w / 2 + 0.75).length;
+      const bestAny = Math.max(...xs.map((x) => xs.filter((y) => y >= x && y <= x + w).length));
+      return { centre: st.snapCentreMm, inWindow: inWin(st.snapCentreMm), best: bestAny, broken: xs.length, follow: document.getElementById('snap-follow').checked };
+    });
+    if (!follow.follow || follow.inWindow < follow.best) fail(`detail window misses the damage: ${JSON.stringify(follow)}`);
 
     // 6. Ratio plot (offset / aligned, calibrated): one series with both N50, drawn.
     const ratio = await page.evaluate(() => {
@@ -318,6 +359,36 @@ async function main() {
     await page.check('#v-s-models input >> nth=0');
     await page.click('#v-s-create');
     await guard(page.waitForFunction(() => /page baseline/.test(document.getElementById('v-body').textContent), null, { timeout: 10000 }));
+    // 9. The comparison finishes: the error-per-version plot has a log error axis and its line
+    // drawn; the overlay axes carry units.
+    await guard(page.waitForFunction(() => window.fraglamValidation && window.fraglamValidation.plots().length >= 2, null, { timeout: 120000 }));
+    const vplots = await page.evaluate(() => window.fraglamValidation.plots().map((u) => ({ title: u.root.querySelector('.u-title') && u.root.querySelector('.u-title').textContent, distr: u.scales.y.distr, x: u.axes[0].label, y: u.axes[1].label })));
+    const errPlot = vplots.find((p) => /Error per model version/.test(p.title || ''));
+    if (!errPlot || errPlot.distr !== 3) fail(`error-per-version plot not on a log axis: ${JSON.stringify(vplots)}`);
+    const overlay = vplots.find((p) => /model vs measurement/.test(p.title || ''));
+    if (!overlay || overlay.x !== 'displacement [mm]' || overlay.y !== 'force [N]') fail(`overlay axes ${JSON.stringify(overlay)}`);
+    const errPx = (await countColour(page, '#v-body .v-plot:first-child canvas', [0x1f, 0x77, 0xb4], 24))[0];
+    if (errPx < 20) fail(`error-per-version plot: model error colour covers only ${errPx} px`);
+    // 10. A diagnosis from the page (one effect, one input, coarse search): the verdict kind,
+    // effects and inputs in separate tables, significance against the best alternative.
+    await page.fill('#v-d-candidates', 'edge_debond');
+    await page.fill('#v-d-inputs', 'interlayer_mm');
+    await page.fill('#v-d-grid', '3');
+    await page.fill('#v-d-seeds', '1');
+    await page.click('#v-diagnose');
+    await guard(page.waitForSelector('#v-verdict-kind', { timeout: 240000 }));
+    const diag = await page.evaluate(() => {
+      const box = document.querySelector('.v-diag-box');
+      return { text: box.textContent, heads: [...box.querySelectorAll('h4')].map((h) => h.textContent), cols: [...box.querySelectorAll('th')].map((t) => t.textContent), kind: document.getElementById('v-verdict-kind').textContent };
+    });
+    if (!diag.heads.includes('Effects') || !diag.heads.some((h) => /^Inputs/.test(h))) fail(`diagnosis tables ${JSON.stringify(diag.heads)}`);
+    if (!diag.cols.includes('significant vs best alternative') || !diag.cols.includes('significant vs baseline')) fail(`diagnosis columns ${JSON.stringify(diag.cols)}`);
+    if (!/edge_debond/.test(diag.text) || !/interlayer_mm/.test(diag.text)) fail(`diagnosis lacks its candidates: ${diag.text.slice(0, 300)}`);
+    if (!/95 %|not identifiable|\[/.test(diag.text)) fail(`diagnosis shows no interval: ${diag.text.slice(0, 300)}`);
+    // 11. A new version from the page: the model list's first model again, compared
+    const nVersions = await page.evaluate(() => document.querySelectorAll('#v-body .v-table')[0].querySelectorAll('tr').length - 1);
+    await page.click('#v-version-add');
+    await guard(page.waitForFunction((n) => document.querySelectorAll('#v-body .v-table')[0].querySelectorAll('tr').length - 1 === n + 1, nVersions, { timeout: 20000 }));
     await page.screenshot({ path: path.join(outDir, 'validation.png'), fullPage: true });
     await page.click('#tab-sweeps');
     if (!(await page.isVisible('#curve-plots'))) fail('Sweeps tab does not come back');
