@@ -215,9 +215,18 @@
       checks(sMeas, m.measurements || [], 'v-s-m');
       modelList = o.models || [];
       checks(sModels, modelList, 'v-s-o');
+      const vp = document.getElementById('v-version-model');
+      if (vp) fillModelPick(vp);
     } catch (e) {
       msg.textContent = e.message;
     }
+  }
+  // the models a new version can use, newest first (kept current when a model is created)
+  function fillModelPick(sel) {
+    const keep = sel.value;
+    sel.innerHTML = '';
+    modelList.forEach((mo) => sel.append(el('option', { value: mo.id }, `#${mo.id} ${mo.name || ''}`)));
+    if (keep && modelList.some((mo) => String(mo.id) === keep)) sel.value = keep;
   }
   const picked = (box) => [...box.querySelectorAll('input:checked')].map((i) => Number(i.value));
   sGo.addEventListener('click', async () => {
@@ -444,7 +453,7 @@
     // a new version from an existing model (runs its comparison)
     const vbar = el('div', { class: 'v-bar' });
     const vPick = el('select', { id: 'v-version-model', 'aria-label': 'model for the new version' });
-    modelList.forEach((mo) => vPick.append(el('option', { value: mo.id }, `#${mo.id} ${mo.name || ''}`)));
+    fillModelPick(vPick);
     const vGo = el('button', { type: 'button', id: 'v-version-add' }, 'Add as a new version');
     vGo.onclick = async () => {
       try {
@@ -495,8 +504,8 @@
     }
     (s.diagnoses || []).slice().reverse().forEach((d) => {
       const box = el('div', { class: 'v-diag-box' });
-      box.append(el('p', {}, `Diagnosis #${d.id}: ${d.status}${d.status === 'running' ? ` ${Math.round(100 * d.progress)} %` : ''}${d.verdict ? ' — ' + d.verdict : ''}${d.error ? ' — ' + d.error : ''}`));
       const full = d.status === 'done' ? diagFull.get(d.id) : null;
+      box.append(el('p', {}, `Diagnosis #${d.id}: ${d.status}${d.status === 'running' ? ` ${Math.round(100 * d.progress)} %` : ''}${d.verdict && !full ? ' — ' + d.verdict : ''}${d.error ? ' — ' + d.error : ''}`));
       if (full) renderDiagnosis(box, full);
       else if (d.ranking) box.append(candidateTable('Effects', d.ranking.map((c) => Object.assign({ class: 'effect', refined: true, sensitive: true }, c))));
       if (d.status === 'done' && !diagFull.has(d.id)) {

@@ -154,6 +154,12 @@ async function main() {
     await page.uncheck('input[name=adhesion][value=shared_nodes]');
     await page.selectOption('#f-resolution', 'coarse');
     await page.fill('#f-displacement', '3');
+    // weakened adhesion, so that glass-PVB bonds break within 3 mm and the specimen view has
+    // damage to follow (coarse, 3 mm: none without it)
+    await page.selectOption('#f-effect-pick', 'adhesion_loss');
+    await page.click('#f-effect-add');
+    await page.fill('#f-effect-list input[data-param="factor"]', '0.1');
+    await page.fill('#f-effect-list input[data-param="band_mm"]', '5');
     const count = await page.textContent('#f-count');
     if (!/^4 cases/.test(count)) fail(`case count shows "${count}", expected 4 cases`);
     await page.click('#f-submit');
@@ -368,7 +374,8 @@ async function main() {
     const overlay = vplots.find((p) => /model vs measurement/.test(p.title || ''));
     if (!overlay || overlay.x !== 'displacement [mm]' || overlay.y !== 'force [N]') fail(`overlay axes ${JSON.stringify(overlay)}`);
     const errPx = (await countColour(page, '#v-body .v-plot:first-child canvas', [0x1f, 0x77, 0xb4], 24))[0];
-    if (errPx < 20) fail(`error-per-version plot: model error colour covers only ${errPx} px`);
+    // one version so far: one ring marker (about 15 px of the exact colour after antialiasing)
+    if (errPx < 8) fail(`error-per-version plot: model error colour covers only ${errPx} px`);
     // 10. A diagnosis from the page (one effect, one input, coarse search): the verdict kind,
     // effects and inputs in separate tables, significance against the best alternative.
     await page.fill('#v-d-candidates', 'edge_debond');
@@ -385,7 +392,15 @@ async function main() {
     if (!diag.cols.includes('significant vs best alternative') || !diag.cols.includes('significant vs baseline')) fail(`diagnosis columns ${JSON.stringify(diag.cols)}`);
     if (!/edge_debond/.test(diag.text) || !/interlayer_mm/.test(diag.text)) fail(`diagnosis lacks its candidates: ${diag.text.slice(0, 300)}`);
     if (!/95 %|not identifiable|\[/.test(diag.text)) fail(`diagnosis shows no interval: ${diag.text.slice(0, 300)}`);
-    // 11. A new version from the page: the model list's first model again, compared
+    // 11. A new version from the page: a second model (with an effect from the registry),
+    // picked for the study's next version and compared
+    await page.fill('#v-o-name', 'page edge');
+    await page.selectOption('#v-o-pick', 'edge_debond');
+    await page.click('#v-o-add');
+    await page.click('#v-o-create');
+    await guard(page.waitForFunction(() => /model #2 created/.test(document.getElementById('v-o-result').textContent), null, { timeout: 10000 }));
+    await guard(page.waitForFunction(() => [...document.querySelectorAll('#v-version-model option')].some((o) => o.value === '2'), null, { timeout: 10000 }));
+    await page.selectOption('#v-version-model', '2');
     const nVersions = await page.evaluate(() => document.querySelectorAll('#v-body .v-table')[0].querySelectorAll('tr').length - 1);
     await page.click('#v-version-add');
     await guard(page.waitForFunction((n) => document.querySelectorAll('#v-body .v-table')[0].querySelectorAll('tr').length - 1 === n + 1, nVersions, { timeout: 20000 }));
