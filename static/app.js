@@ -1100,7 +1100,7 @@
     const pvbMid = Number.isFinite(p0) ? (p0 + p1) / 2 : (y0 + y1) / 2;
     const meanR = (m) => (rN[m] > 0 ? rSum[m] / rN[m] : 0);
     const bondMm = meanR(0) + meanR(1) || 2 * Math.max(meanR(0), meanR(1)) || 0.5;
-    job._bounds = { x0, x1, y0, y1, pvbMid, bondMm };
+    job._bounds = { x0, x1, y0, y1, pvbMid, bondMm, glassR: meanR(0) || bondMm / 2 };
     return job._bounds;
   }
 
@@ -1113,7 +1113,7 @@
     if (broken.length > 0) {
       const xs = broken
         .map((seg, i) => {
-          const m = bondMark(seg, (snap.broken_kind || [])[i] === 1 ? 1 : 0, b.bondMm, b.pvbMid);
+          const m = (snap.broken_kind || [])[i] === 1 ? interfaceMark(seg, b.glassR, b.pvbMid) : bondMark(seg, 0, b.bondMm, b.pvbMid);
           return (m[0] + m[2]) / 2;
         })
         .sort((p, q) => p - q);
@@ -1208,8 +1208,10 @@
       }
     }
     // Broken bonds last, on top. The engine gives each as the segment between the two particle
-    // centres now, which stretches as the specimen opens; mark it one bond length long where it
-    // broke instead: glass-PVB at the glass end (the debonded interface), PVB-PVB at the middle.
+    // centres now, which stretches as the specimen opens; mark them where they broke instead:
+    // glass-PVB as a short stroke along the interface at the glass disk's face (so a debonded
+    // stretch reads as a red line on the interface, not as a fan of bonds from the glass
+    // centres), PVB-PVB one bond length long at the middle.
     const kinds = snap.broken_kind || [];
     ctx.lineCap = 'round';
     ctx.lineWidth = Math.max(2, Math.min(4, v.s * 0.06));
@@ -1218,13 +1220,25 @@
       ctx.beginPath();
       (snap.broken || []).forEach((b, i) => {
         if ((kinds[i] === 1 ? 1 : 0) !== kind) return;
-        const m = bondMark(b, kind, v.bondMm, v.pvbMid);
+        const m = kind === 1 ? interfaceMark(b, v.glassR, v.pvbMid) : bondMark(b, kind, v.bondMm, v.pvbMid);
         if (!inX(m[0], 1) && !inX(m[2], 1)) return;
         ctx.moveTo(X(m[0]), Y(m[1]));
         ctx.lineTo(X(m[2]), Y(m[3]));
       });
       ctx.stroke();
     }
+  }
+
+  // A broken glass-PVB bond b = [x1, y1, x2, y2] drawn on the interface: the glass end is the
+  // one farther from the interlayer mid-plane; the mark is a horizontal stroke one glass radius
+  // long, centred where the bond leaves the glass disk (glass centre + radius towards the PVB).
+  function interfaceMark(b, glassR, pvbMid) {
+    const glassFirst = Math.abs(b[1] - pvbMid) >= Math.abs(b[3] - pvbMid);
+    const [gx, gy, px, py] = glassFirst ? b : [b[2], b[3], b[0], b[1]];
+    const d = Math.hypot(px - gx, py - gy) || 1;
+    const cx = gx + ((px - gx) / d) * glassR;
+    const cy = gy + ((py - gy) / d) * glassR;
+    return [cx - glassR / 2, cy, cx + glassR / 2, cy];
   }
 
   // Segment of at most len mm for a broken bond b = [x1, y1, x2, y2]: from the glass end (the end
@@ -1262,7 +1276,7 @@
     const sO = (wCss - 8) / (b.x1 - b.x0);
     const hO = Math.max(40, Math.ceil((b.y1 - b.y0) * sO + 8));
     const o = sizeCanvas(ov, hO);
-    const vo = { x0: b.x0 - 4 / sO, y0: b.y0 - 4 / sO, s: sO, bondMm: b.bondMm, pvbMid: b.pvbMid };
+    const vo = { x0: b.x0 - 4 / sO, y0: b.y0 - 4 / sO, s: sO, bondMm: b.bondMm, pvbMid: b.pvbMid, glassR: b.glassR };
     drawWorld(o.ctx, snap, vo, o.w, o.h);
     state.overviewView = vo;
     // Detail: a window of the chosen width around the centre, interlayer in the middle.
@@ -1274,7 +1288,7 @@
     }
     const d = sizeCanvas(de, 380);
     const sD = d.w / winMm;
-    const vd = { x0: state.snapCentreMm - winMm / 2, y0: b.pvbMid - d.h / sD / 2, s: sD, bondMm: b.bondMm, pvbMid: b.pvbMid };
+    const vd = { x0: state.snapCentreMm - winMm / 2, y0: b.pvbMid - d.h / sD / 2, s: sD, bondMm: b.bondMm, pvbMid: b.pvbMid, glassR: b.glassR };
     drawWorld(d.ctx, snap, vd, d.w, d.h);
     de.dataset.scaleMm = String(drawScaleBar(d.ctx, sD, d.w, d.h));
     ov.dataset.scaleMm = String(drawScaleBar(o.ctx, sO, o.w, o.h));

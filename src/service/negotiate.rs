@@ -37,10 +37,10 @@ pub fn export_path(path: &str) -> Option<String> {
 fn format_param(query: Option<&str>) -> Option<String> {
     query?
         .split('&')
-        .filter_map(|kv| kv.split_once('=').or(Some((kv, ""))))
-        .filter(|(k, _)| *k == "format")
+        .rev()
+        .map(|kv| kv.split_once('=').unwrap_or((kv, "")))
+        .find(|(k, _)| *k == "format")
         .map(|(_, v)| v.to_ascii_lowercase())
-        .last()
 }
 
 /// Does the Accept header prefer `text/csv` to `application/json`? Media ranges are compared
@@ -140,5 +140,9 @@ mod tests {
         assert!(!accept_prefers_csv(&HeaderMap::new()));
         assert_eq!(format_param(Some("a=1&format=CSV")).as_deref(), Some("csv"));
         assert_eq!(format_param(Some("a=1")), None);
+        assert_eq!(
+            format_param(Some("format=json&format=csv")).as_deref(),
+            Some("csv")
+        );
     }
 }
