@@ -4,7 +4,12 @@
 //! `tests/browser/drive.js` (playwright-core driving Debian's `/usr/bin/chromium`), which submits a
 //! bad sweep (the API's error must show next to the form), then a 4-case coarse MTCT sweep through
 //! the form, waits for it to finish and checks that the stress-strain plots, the modulus plot and
-//! the specimen snapshot are drawn and that the browser logged no errors. Screenshots go to
+//! the specimen snapshot are drawn and that the browser logged no errors. Issue 15 flows: the API
+//! token field (requests carry the bearer token), the specimen detail window following the
+//! damage, downloads (metrics CSV link, CSV by `Accept`, the zip, PNG/SVG), a measurement upload
+//! through the page, a study and its comparison (log error axis, overlay axes with units, pixels
+//! of the error line), a diagnosis from the page (verdict kind, effects and inputs apart,
+//! significance against the best alternative) and a new version. Screenshots go to
 //! `<target>/tmp/browser/`.
 //!
 //! Needs `/usr/bin/chromium` (Debian's `chromium` package) and Node.js >= 20 with npm; it fails

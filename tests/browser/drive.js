@@ -2,7 +2,9 @@
 // Usage: node drive.js <base url> <output dir>
 // Checks: a bad N50 shows the API's error next to the form; a tiny sweep submitted through the
 // form finishes; every stress-strain plot and the modulus plot hold data and have their
-// series' colours on the canvas; the snapshot canvases show glass and PVB; no console errors.
+// series' colours on the canvas; the snapshot canvases show glass and PVB, and the detail window
+// follows the damage; the token field, downloads, and the Validation tab's upload, study,
+// comparison, diagnosis and new version; no console errors.
 // Prints one JSON report line on success; exits 1 with the reason on failure.
 'use strict';
 
