@@ -8,9 +8,15 @@
 //!   `tol` x (largest stress in [0, w]) of the least-squares line of [0, w]; E0 is that line's
 //!   slope. This is the usual "linear-elastic limit" reading of a tensile curve (the modulus is
 //!   the slope of the range where stress is proportional to strain within a stated deviation),
-//!   applied without reference to any other curve; the default tolerance is 5 %.
+//!   applied without reference to any other curve; the default tolerance is 5 %. The criterion
+//!   is the engine's default initial modulus, so it lives in `engine::metrics` and is
+//!   re-exported here.
 
 use super::metrics::initial_modulus;
+pub use super::metrics::{
+    linear_range_modulus, modulus_before_event, LINEAR_MIN_WINDOW_STRAIN, LINEAR_TOLERANCE,
+    MODULUS_WINDOWS_STRAIN,
+};
 use serde::Serialize;
 
 /// Mean and sample standard deviation over seeds.
@@ -108,57 +114,6 @@ pub fn modulus_vs_window(strain: &[f64], stress: &[f64], windows: &[f64]) -> Vec
         .iter()
         .map(|&w| (w, initial_modulus(strain, stress, w)))
         .collect()
-}
-
-/// Default tolerance of the linear-range criterion: 5 % of the largest stress in the range.
-pub const LINEAR_TOLERANCE: f64 = 0.05;
-
-/// The linear-range modulus: (window, E0). Windows are tried on a geometric grid from `w_min`
-/// to the largest strain (factor 1.1); at least 4 points must lie in a window. None if not even
-/// the smallest window fits.
-pub fn linear_range_modulus(
-    strain: &[f64],
-    stress: &[f64],
-    w_min: f64,
-    tol: f64,
-) -> Option<(f64, f64)> {
-    let smax = strain.iter().cloned().fold(0.0, f64::max);
-    let mut best = None;
-    let mut w = w_min;
-    while w <= smax * 1.0001 {
-        let idx: Vec<usize> = (0..strain.len())
-            .filter(|&k| strain[k] >= 0.0 && strain[k] <= w)
-            .collect();
-        if idx.len() >= 4 {
-            let (slope, icpt) = line(strain, stress, &idx);
-            let ymax = idx.iter().map(|&k| stress[k].abs()).fold(0.0, f64::max);
-            let worst = idx
-                .iter()
-                .map(|&k| (stress[k] - icpt - slope * strain[k]).abs())
-                .fold(0.0, f64::max);
-            if worst <= tol * ymax {
-                best = Some((w, slope));
-            } else if best.is_some() {
-                break; // the first window that departs ends the initial linear range
-            }
-        }
-        w *= 1.1;
-    }
-    best
-}
-
-/// Least-squares line (slope, intercept) through the points `idx`.
-fn line(x: &[f64], y: &[f64], idx: &[usize]) -> (f64, f64) {
-    let n = idx.len() as f64;
-    let mx = idx.iter().map(|&k| x[k]).sum::<f64>() / n;
-    let my = idx.iter().map(|&k| y[k]).sum::<f64>() / n;
-    let (mut sxy, mut sxx) = (0.0, 0.0);
-    for &k in idx {
-        sxy += (x[k] - mx) * (y[k] - my);
-        sxx += (x[k] - mx) * (x[k] - mx);
-    }
-    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-    (slope, my - slope * mx)
 }
 
 #[cfg(test)]

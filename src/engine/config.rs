@@ -223,8 +223,9 @@ pub struct Plan {
     pub dt_safety: f64,
     /// Fixed time step, s, if one was asked for.
     pub dt_s: Option<f64>,
-    /// Strain window of the initial-modulus fit.
-    pub modulus_window_strain: f64,
+    /// Strain window of the initial-modulus fit, if the spec fixes one (None: the linear-range
+    /// criterion of `engine::metrics`).
+    pub modulus_window_strain: Option<f64>,
     /// Number of curve points returned.
     pub curve_points: usize,
     /// Number of specimen snapshots returned.

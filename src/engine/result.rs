@@ -31,7 +31,8 @@ pub enum FailureMode {
 /// Scalar summary of a curve (definitions in `analysis::metrics` and the README).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
-    /// Least-squares slope of stress against strain over [0, window], MPa.
+    /// Least-squares slope of stress against strain over [0, window], MPa (the window of the
+    /// linear-range criterion unless the spec fixes it; see `initial_modulus_criterion`).
     pub initial_modulus_mpa: f64,
     /// Upper end of the strain window used for the initial modulus.
     pub initial_modulus_window_strain: f64,
@@ -46,6 +47,28 @@ pub struct Metrics {
     pub failure_mode: FailureMode,
     /// Strain at failure (force drop) if the specimen failed.
     pub failure_strain: Option<f64>,
+    // ---- initial-modulus definition (issue 14; `engine::metrics` module header) ----
+    /// How `initial_modulus_mpa` was found (`engine::metrics::CRITERION_*`): TCT/MTCT
+    /// `before_first_broken_bond` (default), `no_broken_bond_whole_curve`,
+    /// `early_broken_bond_window_0.01`; UT `ut_window_0.01`; `fixed_window` when the spec gives
+    /// `modulus_window_strain`. Empty in results stored before the field existed.
+    #[serde(default)]
+    pub initial_modulus_criterion: String,
+    /// Strain at the first bond broken during loading (TCT/MTCT), if one broke.
+    #[serde(default)]
+    pub initial_modulus_event_strain: Option<f64>,
+    /// E0 for each fitting window of `engine::metrics::MODULUS_WINDOWS_STRAIN` the curve reaches.
+    #[serde(default)]
+    pub initial_modulus_by_window: Vec<WindowModulus>,
+}
+
+/// The initial modulus over one fitting window [0, window_strain].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WindowModulus {
+    /// Upper end of the strain window.
+    pub window_strain: f64,
+    /// Least-squares slope of stress on strain over the window, MPa.
+    pub initial_modulus_mpa: f64,
 }
 
 /// Broken bonds by kind and cause, counted at the end of the run.

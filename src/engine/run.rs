@@ -179,7 +179,13 @@ fn summarise(
     let debonded = debonded_length(w, &s.glass_with_adhesion);
     let delaminated = broken.glass_pvb_initial > 0
         && (broken.glass_pvb_tension + broken.glass_pvb_shear) * 50 > broken.glass_pvb_initial;
-    let metrics = metrics::compute(raw, plan.modulus_window_strain, delaminated);
+    // the default initial modulus of a laminate ends at its first broken bond (`metrics`)
+    let events = match s.measure {
+        Measure::Ut { .. } => None,
+        Measure::Laminate { .. } => Some(&loaded.curve.broken_bonds[..]),
+    };
+    let metrics =
+        metrics::compute_with_events(raw, plan.modulus_window_strain, events, delaminated);
     // quasi-static check over the loading history up to failure (the snap-back after a tear is
     // dynamic by nature and says nothing about the loading rate)
     let n_ratios = loaded.curve.ratios.len();

@@ -340,8 +340,8 @@ pub static FIELDS: &[Field] = &[
         tests: LAMINATES,
         description: "shorthand for the `glass_contact` effect at full lattice stiffness (`stiffness_factor` 1, `friction` 0.7): compressive glass-glass contact; the paper has none",
     },
-    number("modulus_window_strain", "-", Num(0.01), pos(0.5), ALL,
-        "strain window of the initial-modulus fit (least-squares slope over [0, window])"),
+    number("modulus_window_strain", "-", DefaultValue::Absent, pos(0.5), ALL,
+        "fixed strain window of the initial-modulus fit (least-squares slope over [0, window]); default: TCT/MTCT the points before the first bond broken during loading, UT the window 0.01 (README, Modelling conventions)"),
     Field {
         name: "curve_points",
         unit: "-",

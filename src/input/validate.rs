@@ -38,7 +38,7 @@ pub(super) fn plan(input: &Input) -> Result<Plan, SpecError> {
         damping: input.num("damping")?,
         dt_safety: input.num("dt_safety")?,
         dt_s: input.opt_num("dt_s")?,
-        modulus_window_strain: input.num("modulus_window_strain")?,
+        modulus_window_strain: input.opt_num("modulus_window_strain")?,
         curve_points: input.int("curve_points")? as usize,
         snapshots: input.int("snapshots")? as usize,
         pvb: pvb(input)?,

@@ -1,6 +1,7 @@
 //! The raw record of a run: every `every` steps the grip force averaged over those steps, the
 //! grip displacement, the stress and strain of the scenario's `Measure`, the kinetic-to-strain
-//! energy ratio (quasi-static check) and the relative grip-force imbalance |F_pulled - F_fixed|.
+//! energy ratio (quasi-static check), the relative grip-force imbalance |F_pulled - F_fixed| and
+//! the bonds broken so far (the event that ends the default initial-modulus range, `metrics`).
 
 use crate::engine::result::Curve;
 use crate::engine::scenario::Measure;
@@ -13,6 +14,8 @@ pub struct CurveRecorder {
     pub raw: Curve,
     /// Kinetic / strain energy per record (NaN without strain energy).
     pub ratios: Vec<f64>,
+    /// Bonds broken during loading up to each record (cumulative).
+    pub broken_bonds: Vec<u64>,
     sum_pulled: f64,
     sum_fixed: f64,
     count: u64,
@@ -26,6 +29,7 @@ impl CurveRecorder {
             every,
             raw: Curve::default(),
             ratios: Vec::with_capacity(capacity),
+            broken_bonds: Vec::with_capacity(capacity),
             sum_pulled: 0.0,
             sum_fixed: 0.0,
             count: 0,
@@ -57,6 +61,7 @@ impl CurveRecorder {
         self.raw.force_n.push(f);
         self.raw.strain.push(measure.strain(d));
         self.raw.stress_mpa.push(measure.stress(w, f));
+        self.broken_bonds.push(w.broken_count);
         let se = w.strain_energy();
         self.ratios.push(if se > 0.0 {
             w.kinetic_energy() / se
