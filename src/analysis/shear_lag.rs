@@ -30,8 +30,16 @@
 //! Rigid glass: E0 = E_p (lambda a / 2) coth(lambda a / 2) + G a^2 / t^2, i.e. the membrane term
 //! of cracks every a plus the lap-joint shear of each overlap (G b a / t) in series.
 //! Long fragments (l -> inf) give the intact laminate, (2 A_g + A_p) / t, in both layouts.
+//!
+//! `mtct_reference` evaluates both layouts for an MTCT plan with the packing's measured elastic
+//! constants (`PACKING_CONSTANTS`: `fraglam packing-constants --resolution R --seeds 3`,
+//! docs/fidelity.md section 1; E and G are exactly linear in the soft-bond modulus E*, so they
+//! are scaled by E* / 8 MPa). The table holds only the default micro-parameters (kratio 14,
+//! porosity 0.16, moment factor 1, the resolution's radii); other packings get no reference
+//! rather than a wrong one (measure them with `fraglam packing-constants`).
 
-use crate::input::{Cracks, Plan};
+use crate::input::{Cracks, GlassModel, Plan, Resolution};
+use serde::Serialize;
 
 /// Inputs of the estimate (mm, MPa).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,6 +72,89 @@ impl ShearLagInputs {
             pvb_young_mpa,
         }
     }
+}
+
+/// Measured constants of one default packing: E and G at E* = 8 MPa (3 seeds, mean).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PackingConstants {
+    pub resolution: Resolution,
+    /// PVB radii, mm.
+    pub r_min_mm: f64,
+    pub r_max_mm: f64,
+    pub e_mpa: f64,
+    pub g_mpa: f64,
+}
+
+/// `fraglam packing-constants --resolution coarse|paper --seeds 3` (2026-12-15, defaults).
+pub const PACKING_CONSTANTS: [PackingConstants; 2] = [
+    PackingConstants {
+        resolution: Resolution::Coarse,
+        r_min_mm: 0.15,
+        r_max_mm: 0.195,
+        e_mpa: 4.93,
+        g_mpa: 1.79,
+    },
+    PackingConstants {
+        resolution: Resolution::Paper,
+        r_min_mm: 0.10,
+        r_max_mm: 0.13,
+        e_mpa: 4.73,
+        g_mpa: 1.76,
+    },
+];
+
+/// Soft-bond modulus E* of the measured packings, MPa.
+const MEASURED_EMOD_MPA: f64 = 8.0;
+
+/// The interlayer's (E, G) in MPa for `plan`, if its packing is one of `PACKING_CONSTANTS`
+/// (E* may differ: the constants scale with it).
+pub fn packing_constants_mpa(plan: &Plan) -> Option<(f64, f64)> {
+    let p = &plan.pvb;
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
+    let defaults = same(p.kratio, 14.0) && same(p.porosity, 0.16) && same(p.moment_factor, 1.0);
+    let c = PACKING_CONSTANTS.iter().find(|c| {
+        c.resolution == plan.resolution
+            && same(plan.sizes.pvb_r_min_mm, c.r_min_mm)
+            && same(plan.sizes.pvb_r_max_mm, c.r_max_mm)
+    })?;
+    let scale = p.emod_mpa / MEASURED_EMOD_MPA;
+    defaults.then_some((c.e_mpa * scale, c.g_mpa * scale))
+}
+
+/// The shear-lag reference of one MTCT specimen: both layouts with its geometry and glass model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Reference {
+    pub aligned_mpa: f64,
+    pub offset_mpa: f64,
+    /// offset / aligned.
+    pub ratio: f64,
+    /// Interlayer constants used, MPa.
+    pub pvb_young_mpa: f64,
+    pub pvb_shear_mpa: f64,
+    /// Rigid glass (the `rigid` glass model) or elastic plies.
+    pub rigid_glass: bool,
+}
+
+/// The reference for an MTCT plan, None for other tests or packings without measured constants.
+pub fn mtct_reference(plan: &Plan) -> Option<Reference> {
+    if plan.test != crate::input::TestKind::Mtct {
+        return None;
+    }
+    let (e, g) = packing_constants_mpa(plan)?;
+    let rigid = plan.glass_model == GlassModel::Rigid;
+    let inp = ShearLagInputs::from_plan(plan, e, rigid);
+    let (a, o) = (
+        shear_lag_modulus_mpa(&inp, g, Cracks::Aligned),
+        shear_lag_modulus_mpa(&inp, g, Cracks::Offset),
+    );
+    Some(Reference {
+        aligned_mpa: a,
+        offset_mpa: o,
+        ratio: o / a,
+        pvb_young_mpa: e,
+        pvb_shear_mpa: g,
+        rigid_glass: rigid,
+    })
 }
 
 /// x coth(x), finite at 0.
@@ -124,6 +215,32 @@ mod tests {
             glass_young_mpa: eg,
             pvb_young_mpa: 5.0,
         }
+    }
+
+    #[test]
+    fn reference_uses_the_measured_constants_scaled_with_the_bond_modulus() {
+        let plan = |v: serde_json::Value| crate::input::parse_spec(&v).unwrap();
+        let p = plan(serde_json::json!({"test": "mtct", "n50": 10}));
+        let r = mtct_reference(&p).unwrap();
+        let inp = ShearLagInputs::from_plan(&p, 4.73, true);
+        assert_eq!(
+            r.aligned_mpa,
+            shear_lag_modulus_mpa(&inp, 1.76, Cracks::Aligned)
+        );
+        assert!((r.ratio - r.offset_mpa / r.aligned_mpa).abs() < 1e-12 && r.rigid_glass);
+        // E and G are linear in E*: doubling it doubles both moduli, keeps the ratio
+        let p2 = plan(serde_json::json!({"test": "mtct", "n50": 10, "pvb": {"emod_mpa": 16}}));
+        let r2 = mtct_reference(&p2).unwrap();
+        assert!((r2.aligned_mpa / r.aligned_mpa - 2.0).abs() < 1e-9);
+        assert!((r2.ratio - r.ratio).abs() < 1e-9);
+        // the coarse packing has its own constants; other packings and tests have none
+        let c = plan(serde_json::json!({"test": "mtct", "resolution": "coarse"}));
+        assert_eq!(packing_constants_mpa(&c), Some((4.93, 1.79)));
+        let k = plan(serde_json::json!({"test": "mtct", "pvb": {"kratio": 3}}));
+        assert!(mtct_reference(&k).is_none());
+        assert!(mtct_reference(&plan(serde_json::json!({"test": "tct"}))).is_none());
+        let b = plan(serde_json::json!({"test": "mtct", "glass_model": "bonded"}));
+        assert!(!mtct_reference(&b).unwrap().rigid_glass);
     }
 
     #[test]

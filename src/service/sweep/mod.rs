@@ -249,14 +249,15 @@ fn case_info(
 
 /// `GET /api/sweeps/{id}`: counts, progress, cases with metrics, ensemble groups, modulus curves.
 pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
-    let (sweep, cases, infos, executor, arrays) = blocking(&state, move |st| {
+    let (sweep, cases, infos, executor, arrays, request) = blocking(&state, move |st| {
         let Some((sweep, cases)) = st.store().sweep(id)? else {
             return Ok(None);
         };
         let infos = st.store().sweep_case_info(id)?;
         let executor = st.store().sweep_executor(id)?.unwrap_or_default();
         let arrays = st.store().slurm_arrays(id)?;
-        Ok(Some((sweep, cases, infos, executor, arrays)))
+        let request = st.store().sweep_request(id)?;
+        Ok(Some((sweep, cases, infos, executor, arrays, request)))
     })
     .await?
     .ok_or_else(|| ApiError::not_found("sweep", id))?;
@@ -270,6 +271,7 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value
         });
     }
     let by_job: HashMap<i64, &CaseInfo> = infos.iter().map(|i| (i.job_id, i)).collect();
+    let references = case_references(request.as_deref(), &cases, &by_job);
     let coords: Vec<_> = cases
         .iter()
         .map(|c| case_info(c, by_job.get(&c.job_id).copied()))
@@ -289,19 +291,24 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value
         .iter()
         .zip(&metrics)
         .zip(&coords)
-        .map(|((c, m), (_, group, params, seed, test))| stats::CaseView {
-            group,
-            params,
-            metrics: (!m.is_null()).then_some(m),
-            seed: *seed as u64,
-            test,
-            n50: c.n50,
-            cracks: &c.cracks,
-            adhesion: &c.adhesion,
-        })
+        .zip(&references)
+        .map(
+            |(((c, m), (_, group, params, seed, test)), r)| stats::CaseView {
+                group,
+                params,
+                metrics: (!m.is_null()).then_some(m),
+                seed: *seed as u64,
+                test,
+                n50: c.n50,
+                cracks: &c.cracks,
+                adhesion: &c.adhesion,
+                shear_lag: *r,
+            },
+        )
         .collect();
     let groups = stats::groups(&views);
     let curves = stats::modulus_curves(&views);
+    let ratios = stats::modulus_ratios(&views);
     let case_json: Vec<Value> = cases
         .iter()
         .zip(&metrics)
@@ -318,6 +325,7 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value
     v["cases"] = json!(case_json);
     v["groups"] = json!(groups);
     v["modulus_curves"] = json!(curves);
+    v["modulus_ratios"] = json!(ratios);
     if executor == "slurm" {
         v["slurm_arrays"] = json!(arrays
             .iter()
@@ -325,6 +333,26 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value
             .collect::<Vec<_>>());
     }
     Ok(Json(v))
+}
+
+/// The shear-lag reference of each case (`analysis::shear_lag::mtct_reference`), from its plan:
+/// the stored request expanded again (cheap: no packing) and the case's index in it. None for
+/// sweeps stored before case indices, unreadable requests and non-MTCT cases.
+fn case_references(
+    request: Option<&str>,
+    cases: &[CaseRecord],
+    by_job: &HashMap<i64, &CaseInfo>,
+) -> Vec<Option<crate::analysis::shear_lag::Reference>> {
+    let expanded = request
+        .and_then(|t| serde_json::from_str::<Value>(t).ok())
+        .and_then(|b| expand(&b).ok());
+    cases
+        .iter()
+        .map(|c| {
+            let i = usize::try_from(by_job.get(&c.job_id)?.index).ok()?;
+            crate::analysis::shear_lag::mtct_reference(&expanded.as_ref()?.cases.get(i)?.plan)
+        })
+        .collect()
 }
 
 /// `GET /api/sweeps/{id}/curves`: the curve of every finished case.
@@ -835,6 +863,7 @@ fn cli_summary(
             n50: c.plan.n50,
             cracks: cr,
             adhesion: ad,
+            shear_lag: crate::analysis::shear_lag::mtct_reference(&c.plan),
         })
         .collect();
     let cases: Vec<Value> = sweep
@@ -852,7 +881,7 @@ fn cli_summary(
         .collect();
     json!({"name": sweep.name, "request": body, "grid": body, "executor": executor, "wall_time_s": wall_time_s,
            "varied": sweep.varied, "cases": cases, "groups": stats::groups(&views),
-           "modulus_curves": stats::modulus_curves(&views)})
+           "modulus_curves": stats::modulus_curves(&views), "modulus_ratios": stats::modulus_ratios(&views)})
 }
 
 #[cfg(test)]
