@@ -13,6 +13,7 @@ use super::extract::{Id, QueryParams};
 use super::job_types::{JobKind, JobStatus};
 use super::store::{JobRecord, Store};
 use super::{blocking, AppState};
+use crate::engine::metrics::MODULUS_WINDOWS_STRAIN;
 use axum::body::Body;
 use axum::extract::State;
 use axum::http::{header, HeaderMap, Request, StatusCode};
@@ -305,13 +306,57 @@ fn ident(c: &Finished, fields: &[String]) -> Vec<(String, Value)> {
 
 fn metric_cells(result: &Value) -> Vec<(String, Value)> {
     let mut out = vec![];
-    flatten("", &result["metrics"], &mut out);
+    let mut metrics = result["metrics"].clone();
+    let windows = metrics
+        .as_object_mut()
+        .and_then(|m| m.remove("initial_modulus_by_window"));
+    flatten("", &metrics, &mut out);
+    if !metrics.is_null() {
+        out.extend(window_cells(windows.as_ref()));
+    }
     for k in ["debonded_length_mm", "engine_version"] {
         if let Some(v) = result.get(k) {
             out.push((k.to_string(), v.clone()));
         }
     }
     out
+}
+
+/// E0 per fitting window as one column each, `initial_modulus_window_<w>_mpa` (w the window's
+/// upper strain), empty where the curve did not reach the window.
+fn window_cells(rows: Option<&Value>) -> Vec<(String, Value)> {
+    let rows = rows.and_then(Value::as_array);
+    MODULUS_WINDOWS_STRAIN
+        .iter()
+        .map(|&w| {
+            let v = rows
+                .into_iter()
+                .flatten()
+                .find(|r| r["window_strain"].as_f64() == Some(w))
+                .map_or(Value::Null, |r| r["initial_modulus_mpa"].clone());
+            (format!("initial_modulus_window_{w}_mpa"), v)
+        })
+        .collect()
+}
+
+/// The shear-lag reference of an MTCT case (`analysis::shear_lag`): its layout's modulus and
+/// the offset/aligned ratio, empty where the spec has no measured packing constants.
+fn shear_lag_cells(spec: &Value) -> Vec<(String, Value)> {
+    let plan = crate::input::parse_spec(spec).ok();
+    let r = plan
+        .as_ref()
+        .and_then(crate::analysis::shear_lag::mtct_reference);
+    let own = plan.zip(r).map(|(p, r)| match p.cracks {
+        crate::input::Cracks::Offset => r.offset_mpa,
+        crate::input::Cracks::Aligned => r.aligned_mpa,
+    });
+    vec![
+        ("shear_lag_initial_modulus_mpa".into(), json!(own)),
+        (
+            "shear_lag_offset_over_aligned".into(),
+            json!(r.map(|r| r.ratio)),
+        ),
+    ]
 }
 
 fn metric_names(result: &Value) -> Vec<String> {
@@ -334,6 +379,9 @@ pub fn metrics_table(cases: &[Finished], fields: &[String]) -> Table {
         let mut cells = ident(c, fields);
         cells.push(("status".into(), json!(c.status)));
         cells.extend(metric_cells(&c.result));
+        if c.spec["test"] == "mtct" {
+            cells.extend(shear_lag_cells(&c.spec));
+        }
         t.push(cells);
     }
     t
@@ -796,6 +844,51 @@ mod tests {
             .position(|c| c == "initial_modulus_mpa")
             .unwrap();
         assert_eq!(m.rows[1][e], json!(85.0));
+    }
+
+    #[test]
+    fn metrics_table_has_one_column_per_window_and_the_shear_lag_reference() {
+        let mut a = case(1, 10.0, "aligned");
+        a.result["metrics"]["initial_modulus_by_window"] = json!([
+            {"window_strain": 0.002, "initial_modulus_mpa": 120.0},
+            {"window_strain": 0.01, "initial_modulus_mpa": 110.0}
+        ]);
+        let cases = [a, case(2, 10.0, "offset")];
+        let m = metrics_table(&cases, &varying_fields(&cases));
+        let col = |name: &str| {
+            m.columns
+                .iter()
+                .position(|c| c == name)
+                .unwrap_or_else(|| panic!("no column {name}: {:?}", m.columns))
+        };
+        assert_eq!(
+            m.rows[0][col("initial_modulus_window_0.01_mpa")],
+            json!(110.0)
+        );
+        assert_eq!(
+            m.rows[0][col("initial_modulus_window_0.06_mpa")],
+            Value::Null
+        );
+        assert_eq!(
+            m.rows[1][col("initial_modulus_window_0.002_mpa")],
+            Value::Null
+        );
+        assert!(!m.columns.iter().any(|c| c == "initial_modulus_by_window"));
+        // coarse default packing: the reference with the measured constants
+        let plan = crate::input::parse_spec(&cases[1].spec).unwrap();
+        let r = crate::analysis::shear_lag::mtct_reference(&plan).unwrap();
+        assert_eq!(
+            m.rows[1][col("shear_lag_initial_modulus_mpa")],
+            json!(r.offset_mpa)
+        );
+        assert_eq!(
+            m.rows[0][col("shear_lag_initial_modulus_mpa")],
+            json!(r.aligned_mpa)
+        );
+        assert_eq!(
+            m.rows[0][col("shear_lag_offset_over_aligned")],
+            json!(r.ratio)
+        );
     }
 
     #[test]
