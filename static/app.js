@@ -53,7 +53,7 @@
     snapCentreMm: null, // detail window centre; null = automatic (crack nearest mid-length)
     overviewView: null,
   };
-  const plots = { curves: [], modulus: null, ratio: null };
+  const plots = { curves: [], modulus: null, ratio: null, windows: [] };
   const effectsRegistry = [];
   let lastCurves = [];
   // Hook for the browser test and for poking around in the console.
@@ -544,6 +544,9 @@
     plots.modulus = null;
     if (plots.ratio) plots.ratio.destroy();
     plots.ratio = null;
+    for (const u of plots.windows) u.destroy();
+    plots.windows = [];
+    state.windowKey = '';
     $('sweep-sub').textContent = '';
     $('curve-plots').textContent = '';
     $('modulus-plot').textContent = '';
@@ -656,9 +659,90 @@
     }
   }
 
+  // Shear-lag reference lines of Fig. 7: one per (cracks, series), in the calibrated colour of
+  // the layout, dotted, drawn on the canvas (not a series: the legend note names them).
+  function shearLagRefs(curves) {
+    const refs = [];
+    for (const m of curves) {
+      if (!Array.isArray(m.shear_lag_mpa) || !m.shear_lag_mpa.some(Number.isFinite)) continue;
+      const key = `${m.cracks}|${m.series || ''}`;
+      if (refs.some((r) => r.key === key)) continue;
+      const st = COMBO_STYLE[`${m.cracks}|calibrated`] || { stroke: '#555' };
+      refs.push({ key, stroke: st.stroke, x: m.n50, y: m.shear_lag_mpa, label: `shear-lag · ${m.cracks}` });
+    }
+    return refs;
+  }
+
+  // Reference polylines (`u._refs`, dotted) and single marked points (`u._marks`) on a plot.
+  function drawRefs(u) {
+    const ctx = u.ctx;
+    ctx.save();
+    ctx.lineWidth = 1.5 * devicePixelRatio;
+    ctx.setLineDash([2 * devicePixelRatio, 4 * devicePixelRatio]);
+    for (const r of u._refs || []) {
+      ctx.strokeStyle = r.stroke;
+      ctx.beginPath();
+      let started = false;
+      r.x.forEach((x, i) => {
+        const y = r.y[i];
+        if (!Number.isFinite(x) || !Number.isFinite(y) || (u.scales.y.distr === 3 && y <= 0)) return;
+        const px = u.valToPos(x, 'x', true);
+        const py = u.valToPos(y, 'y', true);
+        if (started) ctx.lineTo(px, py);
+        else ctx.moveTo(px, py);
+        started = true;
+      });
+      ctx.stroke();
+    }
+    ctx.setLineDash([]);
+    for (const m of u._marks || []) {
+      const px = u.valToPos(m.x, 'x', true);
+      const py = u.valToPos(m.y, 'y', true);
+      const d = 6 * devicePixelRatio;
+      ctx.fillStyle = m.fill;
+      ctx.beginPath();
+      ctx.moveTo(px, py - d);
+      ctx.lineTo(px + d, py);
+      ctx.lineTo(px, py + d);
+      ctx.lineTo(px - d, py);
+      ctx.closePath();
+      ctx.fill();
+    }
+    ctx.restore();
+  }
+
+  // The references in SVG (for plotSvg): the same lines and marks in CSS pixels.
+  function refsSvg(u, bx, by) {
+    let out = '';
+    for (const r of u._refs || []) {
+      const pts = [];
+      r.x.forEach((x, i) => {
+        const y = r.y[i];
+        if (Number.isFinite(x) && Number.isFinite(y) && !(u.scales.y.distr === 3 && y <= 0)) pts.push(`${(bx + u.valToPos(x, 'x')).toFixed(1)},${(by + u.valToPos(y, 'y')).toFixed(1)}`);
+      });
+      out += `<polyline fill="none" stroke="${r.stroke}" stroke-width="1.5" stroke-dasharray="2 4" points="${pts.join(' ')}"/>`;
+    }
+    for (const m of u._marks || []) {
+      const x = bx + u.valToPos(m.x, 'x');
+      const y = by + u.valToPos(m.y, 'y');
+      out += `<polygon fill="${m.fill}" points="${x},${y - 6} ${x + 6},${y} ${x},${y + 6} ${x - 6},${y}"/>`;
+    }
+    return out;
+  }
+
+  // A one-line legend for the canvas-drawn references, below a plot.
+  function refNote(box, text) {
+    if (!text) return;
+    const p = document.createElement('p');
+    p.className = 'plot-note';
+    p.textContent = text;
+    box.appendChild(p);
+  }
+
   function renderModulus(sweep) {
     const curves = (sweep.modulus_curves || []).map(meanSd).filter((m) => m.n50 && m.n50.length > 0);
-    renderRatio(curves);
+    renderRatio(curves, sweep.modulus_ratios);
+    renderWindows(sweep);
     const log = $('modulus-log').checked;
     const key = JSON.stringify(curves) + log;
     if (key === state.modulusKey && plots.modulus) return;
@@ -677,6 +761,9 @@
     const data = tables.length === 1 ? tables[0] : uPlot.join(tables);
     let xmax = 0;
     for (const m of curves) for (const v of m.n50) xmax = Math.max(xmax, v);
+    const refs = shearLagRefs(curves);
+    let refMax = 0;
+    for (const r of refs) for (const v of r.y) if (Number.isFinite(v)) refMax = Math.max(refMax, v);
     const series = [{ label: 'N50' }].concat(
       curves.map((m) => {
         const st = COMBO_STYLE[`${m.cracks}|${m.adhesion}`] || { stroke: '#555', dash: null };
@@ -700,7 +787,7 @@
         height: 300,
         scales: {
           x: { time: false, range: [0, xmax * 1.05 || 1] },
-          y: log ? { distr: 3 } : { range: (u, lo, hi) => [Math.min(0, lo), hi * 1.08 || 1] },
+          y: log ? { distr: 3 } : { range: (u, lo, hi) => [Math.min(0, lo), Math.max(hi, refMax) * 1.08 || 1] },
         },
         axes: [
           { label: 'N50 [-]', size: 40 },
@@ -708,12 +795,15 @@
         ],
         series,
         legend: { live: false, markers: { dash: (u, i) => (u.series[i].dash ? 'dashed' : 'solid'), fill: (u, i) => (u.series[i].dash ? '#fff' : u.series[i].stroke) } },
-        hooks: { draw: [drawErrorBars] },
+        hooks: { draw: [drawErrorBars, drawRefs] },
       },
       data,
       box,
     );
+    plots.modulus._refs = refs;
+    plots.modulus.redraw();
     addSaveButtons(box, plots.modulus, `sweep-${sweep.id}-modulus`);
+    refNote(box, refs.length ? `dotted: first-order shear-lag reference (${refs.map((r) => r.label.replace('shear-lag · ', '')).join(', ')}; measured packing E, G; docs/fidelity.md section 3); error bars: ± 1 sd over seeds` : '');
   }
 
   // A modulus curve with `mean`/`sd` per point (seed ensembles) or plain values; sd may be absent.
@@ -760,31 +850,45 @@
     ctx.restore();
   }
 
-  // The paper's headline: offset over aligned initial modulus, per adhesion model, against N50.
-  function renderRatio(curves) {
+  // The paper's headline: offset over aligned initial modulus, per adhesion model, against N50:
+  // the sweep's `modulus_ratios` (ratio of the ensemble means, error bars the sd of the per-seed
+  // ratios), the shear-lag ratio (dotted) and the paper's ~3.6 at N50 10 (diamond). Without
+  // `modulus_ratios` (older servers) the ratio of the curves' means.
+  const PAPER_RATIO = { n50: 10, ratio: 3.6 };
+  function renderRatio(curves, ratios) {
     if (plots.ratio) plots.ratio.destroy();
     plots.ratio = null;
     const box = $('ratio-plot');
     box.textContent = '';
     const tables = [];
     const series = [{ label: 'N50' }];
+    let analytic = null;
     for (const adh of ['calibrated', 'shared_nodes']) {
-      const al = curves.find((m) => m.cracks === 'aligned' && m.adhesion === adh);
-      const of = curves.find((m) => m.cracks === 'offset' && m.adhesion === adh);
-      if (!al || !of) continue;
-      const xs = [];
-      const ys = [];
-      al.n50.forEach((n, i) => {
-        const j = of.n50.indexOf(n);
-        if (j >= 0 && al.initial_modulus_mpa[i] > 0) {
-          xs.push(n);
-          ys.push(of.initial_modulus_mpa[j] / al.initial_modulus_mpa[i]);
-        }
-      });
+      let xs = [];
+      let ys = [];
+      let sd = null;
+      const r = (ratios || []).find((q) => q.adhesion === adh && !q.series);
+      if (r) {
+        xs = r.n50.slice();
+        ys = r.ratio_of_means.slice();
+        sd = r.ratio_sd;
+        if (!analytic && r.shear_lag_ratio && r.shear_lag_ratio.some(Number.isFinite)) analytic = { x: r.n50, y: r.shear_lag_ratio };
+      } else {
+        const al = curves.find((m) => m.cracks === 'aligned' && m.adhesion === adh);
+        const of = curves.find((m) => m.cracks === 'offset' && m.adhesion === adh);
+        if (!al || !of) continue;
+        al.n50.forEach((n, i) => {
+          const j = of.n50.indexOf(n);
+          if (j >= 0 && al.initial_modulus_mpa[i] > 0) {
+            xs.push(n);
+            ys.push(of.initial_modulus_mpa[j] / al.initial_modulus_mpa[i]);
+          }
+        });
+      }
       if (!xs.length) continue;
       tables.push([xs, ys]);
       const st = ADHESION_STYLE[adh];
-      const s = { label: `${adh.replace('_', ' ')}: offset / aligned`, stroke: st.stroke, width: 2, spanGaps: true, points: { show: true, size: 7, fill: st.dash ? '#fff' : st.stroke } };
+      const s = { label: `${adh.replace('_', ' ')}: offset / aligned`, stroke: st.stroke, width: 2, spanGaps: true, points: { show: true, size: 7, fill: st.dash ? '#fff' : st.stroke }, _sd: sd, _n50: xs, _mean: ys };
       if (st.dash) s.dash = st.dash;
       series.push(s);
     }
@@ -792,23 +896,138 @@
       box.innerHTML = '<p class="placeholder">Needs aligned and offset cases at the same N50.</p>';
       return;
     }
+    let top = PAPER_RATIO.ratio;
+    if (analytic) for (const v of analytic.y) if (Number.isFinite(v)) top = Math.max(top, v);
     const data = tables.length === 1 ? tables[0] : uPlot.join(tables);
+    let xmax = PAPER_RATIO.n50;
+    for (const [xs] of tables) for (const v of xs) xmax = Math.max(xmax, v);
     plots.ratio = new uPlot(
       {
         width: plotWidth(box),
         height: 260,
-        scales: { x: { time: false }, y: { range: (u, lo, hi) => [Math.min(0, lo), Math.max(1.1, hi * 1.08)] } },
+        // explicit x range: uPlot left the auto-ranged x scale unset here (no line was drawn)
+        scales: { x: { time: false, range: [0, xmax * 1.05 || 1] }, y: { range: (u, lo, hi) => [Math.min(0, lo), Math.max(1.1, hi, top) * 1.08] } },
         axes: [
           { label: 'N50 [-]', size: 40 },
           { label: 'E₀ offset / E₀ aligned [-]', size: 60 },
         ],
         series,
         legend: { live: false, markers: { dash: (u, i) => (u.series[i].dash ? 'dashed' : 'solid') } },
+        hooks: { draw: [drawErrorBars, drawRefs] },
       },
       data,
       box,
     );
+    plots.ratio._refs = analytic ? [{ stroke: '#000000', x: analytic.x, y: analytic.y, label: 'shear-lag' }] : [];
+    plots.ratio._marks = [{ x: PAPER_RATIO.n50, y: PAPER_RATIO.ratio, fill: '#000000' }];
+    plots.ratio.redraw();
     addSaveButtons(box, plots.ratio, `sweep-${state.sweepId}-ratio`);
+    refNote(box, `${analytic ? 'dotted: shear-lag ratio; ' : ''}diamond: the paper's ~3.6 at N50 10; error bars: ± 1 sd of the per-seed ratios`);
+  }
+
+  // E0 and the offset/aligned ratio against the fitting window (the definition study of
+  // docs/fidelity.md section 4) at one N50 of the sweep: ratio per adhesion model with the
+  // default criterion's ratio as a flat dashed line, and E0 per (cracks, adhesion).
+  function windowBox() {
+    let box = $('window-plots');
+    if (box) return box;
+    const card = document.createElement('section');
+    card.className = 'card';
+    card.innerHTML = '<div class="card-head"><h3>Initial modulus against the fitting window</h3><label class="inline">N50 <select id="window-n50"></select></label></div><div id="window-plots"></div>';
+    const ratioCard = $('ratio-plot').closest('section');
+    ratioCard.parentNode.insertBefore(card, ratioCard.nextSibling);
+    $('window-n50').addEventListener('change', () => {
+      state.windowKey = '';
+      if (state.sweep) renderWindows(state.sweep);
+    });
+    return $('window-plots');
+  }
+
+  function renderWindows(sweep) {
+    const ratios = (sweep.modulus_ratios || []).filter((r) => !r.series && r.n50.length);
+    const curves = (sweep.modulus_curves || []).filter((m) => !m.series && m.by_window && m.n50.length);
+    if (!ratios.length && !curves.length) {
+      for (const u of plots.windows) u.destroy();
+      plots.windows = [];
+      const old = $('window-plots');
+      if (old) old.closest('section').remove();
+      return;
+    }
+    const box = windowBox();
+    const sel = $('window-n50');
+    const n50s = [...new Set(curves.flatMap((m) => m.n50))].sort((a, b) => a - b);
+    const keep = sel.value;
+    sel.innerHTML = n50s.map((n) => `<option value="${n}">${n}</option>`).join('');
+    sel.value = n50s.map(String).includes(keep) ? keep : String(n50s[0]);
+    const n50 = Number(sel.value);
+    const key = JSON.stringify([ratios, curves, n50]);
+    if (key === state.windowKey && plots.windows.length) return;
+    state.windowKey = key;
+    for (const u of plots.windows) u.destroy();
+    plots.windows = [];
+    box.textContent = '';
+    const xScale = { time: false, distr: 3 };
+    // ratio against the window
+    const rs = [{ label: 'window [strain]' }];
+    const rt = [];
+    for (const r of ratios) {
+      const i = r.n50.indexOf(n50);
+      if (i < 0) continue;
+      const xs = r.by_window.map((w) => w.window_strain);
+      const ys = r.by_window.map((w) => w.ratio_of_means[i]);
+      if (!ys.some(Number.isFinite)) continue;
+      const st = ADHESION_STYLE[r.adhesion] || { stroke: '#555', dash: null };
+      rt.push([xs, ys]);
+      rs.push({ label: `${r.adhesion.replace('_', ' ')}: offset / aligned`, stroke: st.stroke, width: 2, spanGaps: true, points: { show: true, size: 7 }, _sd: r.by_window.map((w) => w.ratio_sd[i]), _n50: xs, _mean: ys });
+      rt.push([xs, xs.map(() => r.ratio_of_means[i])]);
+      rs.push({ label: `${r.adhesion.replace('_', ' ')}: default criterion`, stroke: st.stroke, width: 1, dash: [7, 4], points: { show: false } });
+      if (Number.isFinite(r.shear_lag_ratio[i])) {
+        rt.push([xs, xs.map(() => r.shear_lag_ratio[i])]);
+        rs.push({ label: 'shear-lag', stroke: '#000000', width: 1, dash: [2, 4], points: { show: false } });
+      }
+    }
+    // E0 against the window
+    const es = [{ label: 'window [strain]' }];
+    const et = [];
+    for (const m of curves.slice().sort((p, q) => comboIndex(p) - comboIndex(q))) {
+      const i = m.n50.indexOf(n50);
+      if (i < 0) continue;
+      const xs = m.by_window.map((w) => w.window_strain);
+      const ys = m.by_window.map((w) => w.initial_modulus_mpa[i]);
+      if (!ys.some(Number.isFinite)) continue;
+      const st = COMBO_STYLE[`${m.cracks}|${m.adhesion}`] || { stroke: '#555', dash: null };
+      et.push([xs, ys]);
+      const s = { label: `${m.cracks} · ${m.adhesion.replace('_', ' ')}`, stroke: st.stroke, width: 2, spanGaps: true, points: { show: true, size: 7, fill: st.dash ? '#fff' : st.stroke }, _sd: m.by_window.map((w) => w.initial_modulus_sd_mpa[i]), _n50: xs, _mean: ys };
+      if (st.dash) s.dash = st.dash;
+      es.push(s);
+    }
+    for (const [tables, series, ylabel, stem] of [
+      [rt, rs, 'E₀ offset / E₀ aligned [-]', 'window-ratio'],
+      [et, es, 'initial modulus [MPa]', 'window-modulus'],
+    ]) {
+      if (!tables.length) continue;
+      const cell = document.createElement('div');
+      box.appendChild(cell);
+      const u = new uPlot(
+        {
+          width: plotWidth(box),
+          height: 240,
+          title: `N50 ${n50}`,
+          scales: { x: xScale, y: { range: (uu, lo, hi) => [Math.min(0, lo), hi * 1.08 || 1] } },
+          axes: [
+            { label: 'fitting window [strain]', size: 40 },
+            { label: ylabel, size: 60 },
+          ],
+          series,
+          legend: { live: false, markers: { dash: (uu, i) => (uu.series[i].dash ? 'dashed' : 'solid') } },
+          hooks: { draw: [drawErrorBars] },
+        },
+        tables.length === 1 ? tables[0] : uPlot.join(tables),
+        cell,
+      );
+      plots.windows.push(u);
+      addSaveButtons(cell, u, `sweep-${sweep.id}-${stem}-n50-${n50}`);
+    }
   }
 
   // The snapshot shown below, marked on its case's stress-strain curve (a ring at the recorded
@@ -927,7 +1146,7 @@
       const lx = 10 + k * Math.max(120, W / Math.max(1, u.series.length - 1));
       out += `<line x1="${lx}" y1="${ly}" x2="${lx + 24}" y2="${ly}" stroke="${stroke}" stroke-width="2"${dash}/><text x="${lx + 28}" y="${ly + 4}">${esc(s.label)}</text>`;
     });
-    return out + '</svg>';
+    return out + refsSvg(u, bx, by) + '</svg>';
   }
 
   function addSaveButtons(parent, u, stem) {
@@ -1249,6 +1468,7 @@
     for (const p of plots.curves) p.u.setSize({ width: plotWidth(p.u.root.parentElement), height: 260 });
     if (plots.ratio) plots.ratio.setSize({ width: plotWidth($('ratio-plot')), height: 260 });
     if (plots.modulus) plots.modulus.setSize({ width: plotWidth($('modulus-plot')), height: 300 });
+    for (const u of plots.windows) u.setSize({ width: plotWidth($('window-plots')), height: 240 });
     if (state.snapJobId !== null) drawSnapshot();
   }
 
