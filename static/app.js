@@ -720,7 +720,8 @@
         const y = r.y[i];
         if (Number.isFinite(x) && Number.isFinite(y) && !(u.scales.y.distr === 3 && y <= 0)) pts.push(`${(bx + u.valToPos(x, 'x')).toFixed(1)},${(by + u.valToPos(y, 'y')).toFixed(1)}`);
       });
-      out += `<polyline fill="none" stroke="${r.stroke}" stroke-width="1.5" stroke-dasharray="2 4" points="${pts.join(' ')}"/>`;
+      // a path, not a polyline: polylines are the plot's series (the browser test counts them)
+      if (pts.length) out += `<path fill="none" stroke="${r.stroke}" stroke-width="1.5" stroke-dasharray="2 4" d="M${pts.join(' L')}"/>`;
     }
     for (const m of u._marks || []) {
       const x = bx + u.valToPos(m.x, 'x');
