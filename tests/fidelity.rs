@@ -128,3 +128,135 @@ fn window_study_of_synthetic_curves() {
     assert!(s.rows[1].ratio > s.rows[0].ratio && s.rows[2].ratio > s.rows[1].ratio);
     assert!((s.offset_linear_mpa.mean - 600.0).abs() < 1e-6);
 }
+
+/// A strip of PVB disks of unequal radii and spacing, each touching a clamped smooth glass face
+/// (bottom sheet, y = 0, x in [0, 2] mm), bonded by `glass_wall::bond_first_layer`. Returns the
+/// world (time step 1e-7 s) and the face length.
+fn strip_on_wall(adhesion: &str) -> (fraglam::engine::world::World, f64) {
+    use fraglam::engine::scenario::glass_wall::{self, Face};
+    use fraglam::engine::world::{Body, Kinematics, Material, World, NO_SHEET};
+    let plan = parse_spec(&json!({"test": "mtct", "adhesion": adhesion})).expect("valid spec");
+    let mut w = World::new(plan.width_mm);
+    w.contact_model = fraglam::engine::scenario::materials::contact_model(&plan);
+    w.bodies.push(Body {
+        x: 1.0,
+        y: -2.5,
+        mass: 1.0,
+        inertia: 1.0,
+        kind: Kinematics::Fixed,
+        sheet: 0,
+        half: [1.0, 2.5],
+        ..Default::default()
+    });
+    let (xs, rs) = (
+        [0.12, 0.35, 0.61, 0.84, 1.1, 1.33, 1.58, 1.86],
+        [0.11, 0.12, 0.13, 0.1, 0.125, 0.105, 0.12, 0.13],
+    );
+    for (&x, &r) in xs.iter().zip(rs.iter()) {
+        w.particles
+            .push(x, r, r, 1e-9, 1e-12, Material::Pvb, Kinematics::Dynamic, NO_SHEET);
+    }
+    let face = Face {
+        body: 0,
+        sheet: 0,
+        xa: 0.0,
+        xb: 2.0,
+        y: 0.0,
+    };
+    glass_wall::bond_first_layer(&plan, &mut w, &[face], 0, xs.len());
+    w.finalize();
+    w.prepare(1e-7);
+    (w, face.xb - face.xa)
+}
+
+/// Sum of the forces on the PVB disks (the first 8 particles), N.
+fn pvb_force(w: &fraglam::engine::world::World) -> (f64, f64) {
+    let p = &w.particles;
+    (p.fx[..8].iter().sum(), p.fy[..8].iter().sum())
+}
+
+/// Smooth wall, calibrated adhesion: a bonded strip lifted by delta carries kn b delta per unit
+/// face length, slid by delta ks b delta (Table 2, 53 and 30 N/mm^3), whatever the disk sizes and
+/// spacing; the bond areas sum to the face length x b. Shared nodes: the pin's stiffness.
+#[test]
+fn bonded_strip_on_a_smooth_wall_has_the_interface_stiffness_per_unit_length() {
+    let b = 40.0;
+    let delta = 1e-4;
+    for (adhesion, kn, ks) in [
+        ("calibrated", 53.0, 30.0),
+        ("shared_nodes", 8.0 / 0.76 / 0.01, 8.0 / 0.76 / 0.01),
+    ] {
+        let (mut w, len) = strip_on_wall(adhesion);
+        let areas: f64 = w.bonds.ext.iter().map(|e| e.area).sum();
+        assert_eq!(w.bonds.len(), 8, "{adhesion}: one bond per disk");
+        assert!((areas - len * b).abs() < 1e-9, "{adhesion}: area {areas}");
+        // tension: lift every disk by delta
+        for k in 0..8 {
+            w.particles.y[k] += delta;
+        }
+        w.compute_forces();
+        let (fx, fy) = pvb_force(&w);
+        assert!(fx.abs() < 1e-9, "{adhesion}: tension gives no shear ({fx})");
+        let per_length = -fy / len;
+        assert!(
+            (per_length / (kn * b * delta) - 1.0).abs() < 1e-9,
+            "{adhesion}: tension {per_length} N/mm vs kn b delta {}",
+            kn * b * delta
+        );
+        // shear: slide every disk by delta in one step (the shear force is incremental)
+        let (mut w, _) = strip_on_wall(adhesion);
+        for k in 0..8 {
+            w.particles.vx[k] = delta / 1e-7;
+        }
+        w.compute_forces();
+        let (fx, fy) = pvb_force(&w);
+        assert!(fy.abs() < 1e-9, "{adhesion}: shear gives no tension ({fy})");
+        let per_length = -fx / len;
+        assert!(
+            (per_length / (ks * b * delta) - 1.0).abs() < 1e-9,
+            "{adhesion}: shear {per_length} N/mm vs ks b delta {}",
+            ks * b * delta
+        );
+    }
+}
+
+/// With the smooth wall the specimen does not depend on the glass disk radius: the same PVB
+/// disks, the same wall bonds (coarse MTCT, N50 10, aligned), for glass radii 0.25 and 0.5 mm;
+/// and the bonded face area is the whole interface, 2 L b.
+#[test]
+fn smooth_wall_specimen_is_independent_of_the_glass_disk_radius() {
+    use fraglam::engine::world::{BondClass, Material};
+    let build = |r: f64| {
+        let spec = json!({"test": "mtct", "resolution": "coarse", "n50": 10,
+                          "glass": {"disk_radius_mm": r}});
+        let plan = parse_spec(&spec).expect("valid spec");
+        fraglam::engine::scenario::build(&plan, &|| false).expect("built")
+    };
+    let (a, b) = (build(0.25), build(0.5));
+    let pvb = |s: &fraglam::engine::scenario::Specimen| -> Vec<(f64, f64, f64)> {
+        let p = &s.world.particles;
+        (0..p.len())
+            .filter(|&k| p.material[k] == Material::Pvb)
+            .map(|k| (p.x[k], p.y[k], p.radius[k]))
+            .collect()
+    };
+    assert_eq!(pvb(&a), pvb(&b), "same PVB packing");
+    let wall = |s: &fraglam::engine::scenario::Specimen| -> Vec<(f64, f64)> {
+        let w = &s.world;
+        (0..w.bonds.len())
+            .filter(|&k| w.bonds.class[k] == BondClass::GlassPvb)
+            .map(|k| (w.bonds.ext[k].area, w.bonds.core[k].kn_a))
+            .collect()
+    };
+    let (wa, wb) = (wall(&a), wall(&b));
+    assert_eq!(wa.len(), wb.len());
+    let area: f64 = wa.iter().map(|x| x.0).sum();
+    assert!((area - 2.0 * 125.0 * 40.0).abs() < 1e-6, "bonded area {area}");
+    let area_b: f64 = wb.iter().map(|x| x.0).sum();
+    assert!((area - area_b).abs() < 1e-6);
+    assert!(
+        (a.pvb_porosity - 0.16).abs() < 0.01,
+        "porosity {} against the band L x t_i",
+        a.pvb_porosity
+    );
+}

@@ -13,7 +13,18 @@
 //! its crack-face columns (for the optional glass-glass contact). Glass model `bonded`: every disk
 //! is kept, lattice neighbours inside a fragment are parallel-bonded.
 //!
-//! PVB is packed by radius growth between the two interface rows (the glass disks act as fixed
+//! Interface (`GlassFace`). `Smooth` (default with rigid glass, engine physics.4): each rigid
+//! fragment has a flat face (y = 0 bottom sheet, y = t_i top); the PVB is packed between the two
+//! flat faces (porosity against the band L x t_i) and every first-layer PVB disk is bonded to the
+//! face of the fragment under its centre on its tributary length x b, through an anchor member
+//! of that fragment (`glass_wall.rs`, with the formulas): calibrated adhesion has the Table 2
+//! stiffness and strength per unit interface area, independent of both disk radii; shared nodes
+//! pin the same disks to the face by an unbreakable hinge, and they stay PVB disks (their soft
+//! bonds keep deforming). Only the crack-face columns of glass disks are kept (for the optional
+//! glass-glass contact). `Bumpy` (bonded glass, and rigid glass through `build_with`): the
+//! interface row of glass disks carries the adhesion, as described next.
+//!
+//! Bumpy: PVB is packed by radius growth between the two interface rows (the glass disks act as fixed
 //! obstacles, so PVB nestles against the real, bumpy glass surface), then every pair closer than
 //! the bond gap is bonded: PVB-PVB by soft bonds, PVB-glass by Table 2 parallel bonds
 //! (`calibrated`) or, for `shared_nodes`, by making the PVB disk part of the glass fragment
@@ -32,6 +43,7 @@
 //! glue the two faces of a glass crack together through one grain; with this rule the load
 //! across a crack goes through the PVB packing only.
 
+use super::glass_wall::{self, Face};
 use super::materials::{self, BOND_GAP};
 use super::Specimen;
 use crate::engine::config::{Adhesion, GlassModel, Plan};
@@ -48,6 +60,27 @@ struct Glass {
     lattice_pairs: Vec<(u32, u32, f64, f64)>,
     obstacles: Vec<(f64, f64, f64)>,
     fragment_of: Vec<u32>,
+    /// Smooth interface: the face of every rigid fragment (both sheets).
+    faces: Vec<Face>,
+}
+
+/// Shape of the glass-PVB interface (module header).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GlassFace {
+    /// Flat face per rigid fragment, first-layer PVB bonded on its tributary length
+    /// (`glass_wall.rs`); the default with rigid glass.
+    Smooth,
+    /// The interface row of glass disks carries the adhesion (engine physics.3 and earlier);
+    /// always the case with bonded glass, which has no rigid body to anchor a face in.
+    Bumpy,
+}
+
+/// The interface a plan gets: smooth with rigid glass, bumpy with bonded glass.
+pub fn default_face(plan: &Plan) -> GlassFace {
+    match plan.glass_model {
+        GlassModel::Rigid => GlassFace::Smooth,
+        GlassModel::Bonded => GlassFace::Bumpy,
+    }
 }
 
 /// Build the laminate with cracks at `cracks[sheet]` (x positions, mm; sheet 0 bottom, 1 top).
@@ -57,6 +90,18 @@ pub fn build(
     cracks: [Vec<f64>; 2],
     cancelled: &dyn Fn() -> bool,
 ) -> Result<Specimen, EngineError> {
+    build_with(plan, cracks, default_face(plan), cancelled)
+}
+
+/// `build` with a chosen interface shape (`Smooth` needs rigid glass; with bonded glass the
+/// interface is always `Bumpy`).
+pub fn build_with(
+    plan: &Plan,
+    cracks: [Vec<f64>; 2],
+    face: GlassFace,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Specimen, EngineError> {
+    let smooth = face == GlassFace::Smooth && plan.glass_model == GlassModel::Rigid;
     let t = plan.width_mm;
     let mut w = World::new(t);
     w.length = plan.length_mm;
@@ -64,14 +109,22 @@ pub fn build(
     w.contact_model = materials::contact_model(plan);
     w.glass_lattice_stiffness = hex::lattice_stiffness(plan.glass.young_mpa, plan.glass.poisson, t);
     w.damping = plan.damping;
-    let glass = glass_sheets(plan, &mut w, &cracks);
+    let glass = glass_sheets(plan, &mut w, &cracks, smooth);
     let n_glass = w.particles.len();
-    let porosity = pack_pvb(plan, &mut w, &glass.obstacles, cancelled)?;
+    let porosity = pack_pvb(plan, &mut w, &glass.obstacles, smooth, cancelled)?;
     if cancelled() {
         return Err(EngineError::Cancelled);
     }
-    let coord = bond_everything(plan, &mut w, &glass, n_glass);
-    let n_pvb = w.particles.len() - n_glass;
+    let coord = if smooth {
+        let coord = soft_bonds(plan, &mut w, n_glass);
+        let n_pvb = pvb_count(&w, n_glass);
+        glass_wall::bond_first_layer(plan, &mut w, &glass.faces, n_glass, n_pvb);
+        coord
+    } else {
+        bond_everything(plan, &mut w, &glass, n_glass)
+    };
+    let n_pvb_end = n_glass + pvb_count(&w, n_glass);
+    let n_pvb = n_pvb_end - n_glass;
     w.finalize();
     Ok(Specimen {
         world: w,
@@ -86,7 +139,7 @@ pub fn build(
 }
 
 /// Both glass sheets, cut into fragments at their cracks (recorded in `w.cracks`).
-fn glass_sheets(plan: &Plan, w: &mut World, cracks: &[Vec<f64>; 2]) -> Glass {
+fn glass_sheets(plan: &Plan, w: &mut World, cracks: &[Vec<f64>; 2], smooth: bool) -> Glass {
     let mut glass = Glass::default();
     let mut id = 0u32;
     for sheet in 0..2u8 {
@@ -116,7 +169,7 @@ fn glass_sheets(plan: &Plan, w: &mut World, cracks: &[Vec<f64>; 2]) -> Glass {
                 crack_left: f > 0,
                 crack_right: f < nfrag - 1,
             };
-            fragment(plan, w, &span, &mut glass);
+            fragment(plan, w, &span, smooth, &mut glass);
             id += 1;
         }
     }
@@ -135,9 +188,10 @@ struct Fragment {
     crack_right: bool,
 }
 
-/// Lay out one fragment as a hexagonal block; rigid: one body with only its interface row and
-/// crack-face columns as members; bonded: every disk, lattice-bonded.
-fn fragment(plan: &Plan, w: &mut World, f: &Fragment, glass: &mut Glass) {
+/// Lay out one fragment as a hexagonal block; rigid: one body with only its interface row (not
+/// with a smooth face, whose anchors come with the bonds) and crack-face columns as members;
+/// bonded: every disk, lattice-bonded.
+fn fragment(plan: &Plan, w: &mut World, f: &Fragment, smooth: bool, glass: &mut Glass) {
     let t = plan.width_mm;
     let (ti, hg) = (plan.interlayer_mm, plan.glass_mm);
     let rg_nom = plan.sizes.glass_r_mm;
@@ -169,7 +223,15 @@ fn fragment(plan: &Plan, w: &mut World, f: &Fragment, glass: &mut Glass) {
             half: [0.5 * (xb - xa), 0.5 * hg],
             ..Default::default()
         });
-        Some(w.bodies.len() - 1)
+        let b = w.bodies.len() - 1;
+        glass.faces.push(Face {
+            body: b,
+            sheet,
+            xa,
+            xb,
+            y: if sheet == 0 { 0.0 } else { ti },
+        });
+        Some(b)
     } else {
         None
     };
@@ -177,7 +239,7 @@ fn fragment(plan: &Plan, w: &mut World, f: &Fragment, glass: &mut Glass) {
     for (s, site) in sites.iter().enumerate() {
         let near_crack =
             (f.crack_left && site.x - xa < 2.5 * rg) || (f.crack_right && xb - site.x < 2.5 * rg);
-        if rigid && site.row != 0 && !near_crack {
+        if rigid && (site.row != 0 || smooth) && !near_crack {
             continue;
         }
         let k = w.particles.push(
@@ -206,15 +268,18 @@ fn fragment(plan: &Plan, w: &mut World, f: &Fragment, glass: &mut Glass) {
     }
 }
 
-/// Pack the PVB between the interface rows (the glass disks are fixed obstacles) and add the
-/// disks; returns the achieved porosity.
+/// Pack the PVB between the two flat faces (smooth) or between the interface rows (bumpy: the
+/// glass disks are fixed obstacles) and add the disks; returns the achieved porosity.
 fn pack_pvb(
     plan: &Plan,
     w: &mut World,
     obstacles: &[(f64, f64, f64)],
+    smooth: bool,
     cancelled: &dyn Fn() -> bool,
 ) -> Result<f64, EngineError> {
     let (len, ti, t) = (plan.length_mm, plan.interlayer_mm, plan.width_mm);
+    // smooth: the space is the band [0, t_i] itself (the packing's walls bound disk extents)
+    let obstacles = if smooth { &[][..] } else { obstacles };
     let rmax_g = obstacles.iter().map(|o| o.2).fold(0.0, f64::max);
     // the PVB fills the space between the bumpy glass surfaces: the band between the interface
     // rows' centres minus the glass inside it (so the porosity is the true void fraction)
@@ -314,6 +379,33 @@ fn bond_everything(plan: &Plan, w: &mut World, glass: &Glass, n_glass: usize) ->
             }
             _ => {}
         }
+    }
+    coord
+}
+
+/// Number of PVB disks from index `first` on (they are contiguous, before any wall anchor).
+fn pvb_count(w: &World, first: usize) -> usize {
+    w.particles.material[first..]
+        .iter()
+        .take_while(|&&m| m == Material::Pvb)
+        .count()
+}
+
+/// Smooth interface: PVB-PVB soft bonds of every close pair (no glass disk is bonded: the crack-
+/// face columns only touch the face from below). Returns the bond ends, for the coordination.
+fn soft_bonds(plan: &Plan, w: &mut World, n_glass: usize) -> usize {
+    let t = plan.width_mm;
+    let mut coord = 0usize;
+    for (i, j, _) in close_pairs(w, n_glass) {
+        let p = &w.particles;
+        if p.material[i] != Material::Pvb || p.material[j] != Material::Pvb {
+            continue;
+        }
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let d = ((p.x[j] - p.x[i]).powi(2) + (p.y[j] - p.y[i]).powi(2)).sqrt();
+        let (c, e) = materials::soft_bond(plan, i as u32, j as u32, ri, rj, d, t);
+        w.bonds.push(Law::Soft, BondClass::PvbPvb, c, e);
+        coord += 2;
     }
     coord
 }

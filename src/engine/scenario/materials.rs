@@ -3,7 +3,8 @@
 //! - disk mass m = s rho pi R^2 t (s = mass-scaling factor, t = out-of-plane thickness), I = m R^2/2;
 //! - PVB soft bond: kn = E* / (R1 + R2) (PFC deformability rule by analogy, `docs/physics.md`, Soft bond),
 //!   ks = kn / kratio, section R = min(R1, R2), A = 2 R t, I = (2/3) R^3 t;
-//! - glass-PVB parallel bond: Table 2 stiffness per area and strengths;
+//! - glass-PVB parallel bond: Table 2 stiffness per area and strengths; on the smooth glass wall
+//!   the area is the PVB disk's tributary length along the face x t (`glass_wall.rs`);
 //! - glass-glass parallel bond: hexagonal-lattice stiffness (`docs/physics.md`, Hexagonal glass lattice) spread over A.
 
 use crate::engine::bond::{bond_section, soft_bond::SoftLaw, with_inverse, BondCore, BondExt};
@@ -106,6 +107,48 @@ pub fn adhesion_bond(
         ten: s.tensile_strength_mpa,
         coh: s.cohesion_mpa,
         tan_phi: s.friction_angle_deg.to_radians().tan(),
+    };
+    assemble(i, j, d, sec, props)
+}
+
+/// Glass-PVB adhesion bond on a smooth glass wall (`glass_wall.rs`): Table 2 stiffness and
+/// strengths on the section of the disk's tributary length `l` along the face, A = l t,
+/// R = l / 2, I = l^3 t / 12, at rest distance `d` between anchor and PVB centres.
+pub fn wall_adhesion_bond(
+    plan: &Plan,
+    i: u32,
+    j: u32,
+    l: f64,
+    d: f64,
+    t: f64,
+) -> (BondCore, BondExt) {
+    let s = &plan.interface;
+    let sec @ (_, area, inertia) = section(0.5 * l, 0.5 * l, t);
+    let props = Props {
+        kn_a: s.kn_n_mm3 * area,
+        ks_a: s.ks_n_mm3 * area,
+        kn_i: s.kn_n_mm3 * inertia,
+        ten: s.tensile_strength_mpa,
+        coh: s.cohesion_mpa,
+        tan_phi: s.friction_angle_deg.to_radians().tan(),
+    };
+    assemble(i, j, d, sec, props)
+}
+
+/// Shared-node pin on a smooth glass wall (`glass_wall.rs`): an unbreakable hinge, stiffness per
+/// unit area `glass_wall::pin_stiffness_n_mm3` (normal and shear) on the tributary section of
+/// `wall_adhesion_bond`, no bending stiffness.
+pub fn wall_pin(plan: &Plan, i: u32, j: u32, l: f64, d: f64, t: f64) -> (BondCore, BondExt) {
+    let k = super::glass_wall::pin_stiffness_n_mm3(plan.pvb.emod_mpa, plan.interlayer_mm);
+    let sec @ (_, area, _) = section(0.5 * l, 0.5 * l, t);
+    let props = Props {
+        kn_a: k * area,
+        ks_a: k * area,
+        // a hinge: the disk shares the point on the face, not its rotation
+        kn_i: 0.0,
+        ten: f64::INFINITY,
+        coh: f64::INFINITY,
+        tan_phi: 0.0,
     };
     assemble(i, j, d, sec, props)
 }

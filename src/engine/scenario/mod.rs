@@ -2,6 +2,7 @@
 //! displacement into stress and strain.
 
 pub mod elastic_probe;
+pub mod glass_wall;
 pub mod laminate;
 pub mod materials;
 pub mod mtct;

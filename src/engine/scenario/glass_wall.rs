@@ -1,0 +1,210 @@
+//! Smooth glass wall: the glass-PVB interface of a rigid glass fragment as a flat face (y = 0 for
+//! the bottom sheet, y = t_i for the top), independent of the glass disk radius
+//! (`docs/physics.md`, Glass-PVB interface).
+//!
+//! Every PVB disk of the first layer (surface within the bond gap of the face, `BOND_GAP` x its
+//! radius) is bonded to the face of the fragment under its centre, x_a <= x < x_b. The bond is
+//! anchored at a member point of the rigid fragment (an "anchor" disk of the fragment, inside the
+//! glass, tangent to the face below the PVB centre), so it moves with the fragment's body frame.
+//! Its section is the disk's tributary length along the face times the specimen width b:
+//!
+//!   L_k = min(x_b, (x_k + x_{k+1}) / 2) - max(x_a, (x_{k-1} + x_k) / 2)   (x sorted on the face)
+//!   A_k = L_k b,  R_bond = L_k / 2,  I_k = L_k^3 b / 12,
+//!
+//! so sum_k A_k = (x_b - x_a) b exactly and the interface stiffness and strength per unit area
+//! are the plan's values (Table 2 for calibrated adhesion), whatever the disk sizes.
+//!
+//! Anchor geometry: radius L_k / 2, centre (x_k, y_face - s L_k / 2) with s = +1 on the bottom
+//! sheet (PVB above the face) and -1 on the top. Then
+//! - the bond's contact point (at the share r_a / (r_a + r_p) of the centre distance from the
+//!   anchor) lies on the face for a disk touching it;
+//! - the anchor's diameter is the tributary length, so the debonded-length account (diameters
+//!   of glass disks that lost their adhesion) sums to the debonded face length;
+//! - once the bond is gone, the anchor and its PVB disk overlap exactly when the disk's centre
+//!   comes closer to the face than its radius (the disk penetrates the face): the glass-PVB
+//!   contact of the anchors is the compressive wall contact, with bumps of the PVB disk's size
+//!   (not the glass disk's).
+//!
+//! Shared nodes on the smooth wall (`materials::wall_pin`): the same first-layer disks, pinned
+//! to their anchor by an unbreakable hinge: normal and shear stiffness per unit area
+//! E* / t_i / `PIN_COMPLIANCE_RATIO` (the link adds 1 % of the interlayer's own compliance
+//! across its thickness, i.e. no relative separation of glass and PVB), no bending stiffness
+//! (the disk shares the point on the face, not its rotation). So the disks stay PVB disks: they
+//! can roll about their foot and their soft bonds keep deforming. A glass-stiff link (the
+//! lattice kn A, about 2e6 N/mm) would cut the stable time step about 37 times; a pin with
+//! bending stiffness would lock the first layer's rotations and translations to the glass, the
+//! old member rule in all but name (measured: docs/fidelity.md, section 6).
+
+use super::materials::{self, BOND_GAP};
+use crate::engine::config::{Adhesion, Plan};
+use crate::engine::world::{BondClass, Kinematics, Law, Material, World};
+
+/// The face of one rigid fragment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Face {
+    /// Rigid body of the fragment.
+    pub body: usize,
+    /// Glass sheet: 0 bottom (PVB above the face), 1 top (PVB below).
+    pub sheet: u8,
+    /// Span along the specimen, mm.
+    pub xa: f64,
+    pub xb: f64,
+    /// Height of the face, mm (0 bottom sheet, t_i top sheet).
+    pub y: f64,
+}
+
+impl Face {
+    /// +1 if the PVB lies above the face (bottom sheet), -1 below (top sheet).
+    pub fn side(&self) -> f64 {
+        if self.sheet == 0 {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+
+    /// Distance (mm) from the face to a disk's surface (negative: the disk penetrates it).
+    pub fn surface_gap(&self, y: f64, r: f64) -> f64 {
+        self.side() * (y - self.y) - r
+    }
+
+    /// Is the disk of centre height `y`, radius `r` in the first layer on this face (its surface
+    /// within the bond gap)? The x test (centre over the face) is separate.
+    pub fn touches(&self, y: f64, r: f64) -> bool {
+        self.surface_gap(y, r) < BOND_GAP * r
+    }
+
+    /// Does the face lie under x (x_a <= x < x_b)?
+    pub fn covers(&self, x: f64) -> bool {
+        x >= self.xa && x < self.xb
+    }
+
+    /// Centre (x, y) of the anchor of a disk at abscissa `x` with tributary length `l`.
+    pub fn anchor_centre(&self, x: f64, l: f64) -> (f64, f64) {
+        (x, self.y - self.side() * 0.5 * l)
+    }
+}
+
+/// Tributary lengths (mm) along [xa, xb] of points at sorted abscissae `xs`: each point owns
+/// the face from the midpoint with its left neighbour (or xa) to the midpoint with its right
+/// neighbour (or xb). They sum to xb - xa.
+pub fn tributary_lengths(xs: &[f64], xa: f64, xb: f64) -> Vec<f64> {
+    let n = xs.len();
+    (0..n)
+        .map(|k| {
+            let left = if k == 0 {
+                xa
+            } else {
+                0.5 * (xs[k - 1] + xs[k])
+            };
+            let right = if k + 1 == n {
+                xb
+            } else {
+                0.5 * (xs[k] + xs[k + 1])
+            };
+            (right - left).max(0.0)
+        })
+        .collect()
+}
+
+/// Bond every first-layer disk among the PVB disks `first..first + count` to the face of the
+/// fragment under its centre, through a new anchor member of that fragment, on its tributary
+/// length: calibrated adhesion (Table 2 per unit area) or the shared-node pin, by the plan's
+/// `adhesion` (module header). The anchors are appended after the last particle.
+pub fn bond_first_layer(plan: &Plan, w: &mut World, faces: &[Face], first: usize, count: usize) {
+    let t = plan.width_mm;
+    let mut on: Vec<Vec<(f64, usize)>> = vec![Vec::new(); faces.len()];
+    for k in first..first + count {
+        let (x, y, r) = (w.particles.x[k], w.particles.y[k], w.particles.radius[k]);
+        for (f, face) in faces.iter().enumerate() {
+            if face.covers(x) && face.touches(y, r) {
+                on[f].push((x, k));
+            }
+        }
+    }
+    for (face, disks) in faces.iter().zip(on.iter_mut()) {
+        disks.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let xs: Vec<f64> = disks.iter().map(|d| d.0).collect();
+        for (&(x, k), l) in disks.iter().zip(tributary_lengths(&xs, face.xa, face.xb)) {
+            if l <= 0.0 {
+                continue;
+            }
+            let (xa, ya) = face.anchor_centre(x, l);
+            let a = w.particles.push(
+                xa,
+                ya,
+                0.5 * l,
+                0.0,
+                0.0,
+                Material::Glass,
+                Kinematics::Dynamic,
+                face.sheet,
+            );
+            w.attach(a, face.body);
+            let d = (w.particles.y[k] - ya).abs();
+            let (c, e) = match plan.adhesion {
+                Adhesion::Calibrated => materials::wall_adhesion_bond(plan, k as u32, a, l, d, t),
+                Adhesion::SharedNodes => materials::wall_pin(plan, k as u32, a, l, d, t),
+            };
+            w.bonds.push(Law::Parallel, BondClass::GlassPvb, c, e);
+        }
+    }
+}
+
+/// Stiffness per unit area (N/mm^3) of the shared-node pin, normal and shear: E* / t_i over
+/// `PIN_COMPLIANCE_RATIO` (module header).
+pub fn pin_stiffness_n_mm3(pvb_emod_mpa: f64, interlayer_mm: f64) -> f64 {
+    pvb_emod_mpa / interlayer_mm / PIN_COMPLIANCE_RATIO
+}
+
+/// Compliance of the shared-node pin relative to the interlayer's, E* / t_i: 1 %.
+pub const PIN_COMPLIANCE_RATIO: f64 = 0.01;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tributary_lengths_tile_the_face() {
+        let xs = [0.1, 0.35, 0.6, 1.2, 1.9];
+        let l = tributary_lengths(&xs, 0.0, 2.0);
+        let sum: f64 = l.iter().sum();
+        assert!((sum - 2.0).abs() < 1e-12, "sum {sum}");
+        assert!((l[0] - 0.225).abs() < 1e-12);
+        assert!((l[2] - (0.9 - 0.475)).abs() < 1e-12);
+        assert!((l[4] - (2.0 - 1.55)).abs() < 1e-12);
+        assert!(tributary_lengths(&[], 0.0, 1.0).is_empty());
+        assert_eq!(tributary_lengths(&[0.3], 0.0, 1.0), vec![1.0]);
+    }
+
+    #[test]
+    fn faces_know_their_side() {
+        let bottom = Face {
+            body: 0,
+            sheet: 0,
+            xa: 0.0,
+            xb: 1.0,
+            y: 0.0,
+        };
+        let top = Face {
+            sheet: 1,
+            y: 0.76,
+            ..bottom
+        };
+        assert!((bottom.surface_gap(0.12, 0.1) - 0.02).abs() < 1e-12);
+        assert!((top.surface_gap(0.64, 0.1) - 0.02).abs() < 1e-12);
+        assert!(bottom.touches(0.105, 0.1) && !bottom.touches(0.115, 0.1));
+        assert!(top.touches(0.655, 0.1) && !top.touches(0.645, 0.1));
+        assert_eq!(bottom.anchor_centre(0.5, 0.2), (0.5, -0.1));
+        let (_, ya) = top.anchor_centre(0.5, 0.2);
+        assert!((ya - 0.86).abs() < 1e-12);
+        assert!(bottom.covers(0.0) && !bottom.covers(1.0));
+    }
+
+    #[test]
+    fn pin_is_a_hundred_times_the_interlayer_stiffness() {
+        // E* = 8 MPa over 0.76 mm: 10.5 N/mm^3 per unit area across the layer; the pin 100x
+        let k = pin_stiffness_n_mm3(8.0, 0.76);
+        assert!((k - 100.0 * 8.0 / 0.76).abs() < 1e-9);
+    }
+}
