@@ -136,3 +136,52 @@ fn ut_pvb_hardens_and_fails_at_true_strain_of_order_one() {
     let ef = r.metrics.failure_strain.unwrap();
     assert!((0.5..2.0).contains(&ef), "true failure strain {ef:.2}");
 }
+
+/// Mean initial modulus (MPa) over packing seeds 1..=`seeds` of an MTCT spec (1.5 mm of travel
+/// covers the 0.01 strain window of the 125 mm specimen).
+fn ensemble_modulus(mut spec: Value, seeds: u64) -> f64 {
+    spec["displacement_mm"] = json!(1.5);
+    spec["snapshots"] = json!(0);
+    let sum: f64 = (1..=seeds)
+        .map(|s| {
+            spec["seed"] = json!(s);
+            sim(spec.clone()).metrics.initial_modulus_mpa
+        })
+        .sum();
+    sum / seeds as f64
+}
+
+/// Issue 14, coarse 2-seed ensemble: offset cracks stiffen (ratio > 1) and the gain falls with
+/// N50 (paper Fig. 7), on ensemble means rather than one packing.
+#[test]
+fn coarse_ensemble_offset_over_aligned_ratio_is_above_one_and_falls() {
+    let ratio = |n50: f64| {
+        let base = json!({"test": "mtct", "resolution": "coarse", "n50": n50});
+        let mut off = base.clone();
+        off["cracks"] = json!("offset");
+        ensemble_modulus(off, 2) / ensemble_modulus(base, 2)
+    };
+    let (r10, r45, r150) = (ratio(10.0), ratio(45.0), ratio(150.0));
+    assert!(r150 > 1.0, "N50 = 150: ratio {r150:.2}");
+    assert!(
+        r10 > r45 && r45 > r150,
+        "ratio must fall with N50: {r10:.2}, {r45:.2}, {r150:.2}"
+    );
+}
+
+/// Issue 14: the interface does not depend on the glass disk radius: halving it (0.5 -> 0.25
+/// mm) changes the aligned N50 10 initial modulus by < 5 % (coarse, 2 seeds).
+#[test]
+fn coarse_ensemble_modulus_does_not_depend_on_the_glass_disk_radius() {
+    let e = |r: f64| {
+        ensemble_modulus(
+            json!({"test": "mtct", "resolution": "coarse", "n50": 10, "glass": {"disk_radius_mm": r}}),
+            2,
+        )
+    };
+    let (small, big) = (e(0.25), e(0.5));
+    assert!(
+        (big / small - 1.0).abs() < 0.05,
+        "glass disk radius 0.25 -> 0.5 mm: {small:.0} -> {big:.0} MPa"
+    );
+}
