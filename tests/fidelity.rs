@@ -153,11 +153,20 @@ fn strip_on_wall(adhesion: &str) -> (fraglam::engine::world::World, f64) {
         [0.11, 0.12, 0.13, 0.1, 0.125, 0.105, 0.12, 0.13],
     );
     for (&x, &r) in xs.iter().zip(rs.iter()) {
-        w.particles
-            .push(x, r, r, 1e-9, 1e-12, Material::Pvb, Kinematics::Dynamic, NO_SHEET);
+        w.particles.push(
+            x,
+            r,
+            r,
+            1e-9,
+            1e-12,
+            Material::Pvb,
+            Kinematics::Dynamic,
+            NO_SHEET,
+        );
     }
     let face = Face {
         body: 0,
+        kind: Kinematics::Fixed,
         sheet: 0,
         xa: 0.0,
         xb: 2.0,
@@ -251,7 +260,10 @@ fn smooth_wall_specimen_is_independent_of_the_glass_disk_radius() {
     let (wa, wb) = (wall(&a), wall(&b));
     assert_eq!(wa.len(), wb.len());
     let area: f64 = wa.iter().map(|x| x.0).sum();
-    assert!((area - 2.0 * 125.0 * 40.0).abs() < 1e-6, "bonded area {area}");
+    assert!(
+        (area - 2.0 * 125.0 * 40.0).abs() < 1e-6,
+        "bonded area {area}"
+    );
     let area_b: f64 = wb.iter().map(|x| x.0).sum();
     assert!((area - area_b).abs() < 1e-6);
     assert!(

@@ -42,8 +42,11 @@ use crate::engine::world::{BondClass, Kinematics, Law, Material, World};
 /// The face of one rigid fragment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Face {
-    /// Rigid body of the fragment.
+    /// Rigid body of the fragment, or `NO_FACE_BODY` with bonded glass (the caller ties the
+    /// anchors to the fragment's interface-row disks).
     pub body: usize,
+    /// How the fragment moves (its anchors take it when there is no rigid body).
+    pub kind: Kinematics,
     /// Glass sheet: 0 bottom (PVB above the face), 1 top (PVB below).
     pub sheet: u8,
     /// Span along the specimen, mm.
@@ -85,6 +88,9 @@ impl Face {
     }
 }
 
+/// `Face::body` of a fragment without a rigid body (bonded glass).
+pub const NO_FACE_BODY: usize = usize::MAX;
+
 /// Tributary lengths (mm) along [xa, xb] of points at sorted abscissae `xs`: each point owns
 /// the face from the midpoint with its left neighbour (or xa) to the midpoint with its right
 /// neighbour (or xb). They sum to xb - xa.
@@ -110,9 +116,18 @@ pub fn tributary_lengths(xs: &[f64], xa: f64, xb: f64) -> Vec<f64> {
 /// Bond every first-layer disk among the PVB disks `first..first + count` to the face of the
 /// fragment under its centre, through a new anchor member of that fragment, on its tributary
 /// length: calibrated adhesion (Table 2 per unit area) or the shared-node pin, by the plan's
-/// `adhesion` (module header). The anchors are appended after the last particle.
-pub fn bond_first_layer(plan: &Plan, w: &mut World, faces: &[Face], first: usize, count: usize) {
+/// `adhesion` (module header). The anchors are appended after the last particle, massless;
+/// returns (face index, anchor) for each, so that with bonded glass (no rigid body) the caller
+/// can give them mass and tie them to the glass.
+pub fn bond_first_layer(
+    plan: &Plan,
+    w: &mut World,
+    faces: &[Face],
+    first: usize,
+    count: usize,
+) -> Vec<(usize, u32)> {
     let t = plan.width_mm;
+    let mut anchors = Vec::new();
     let mut on: Vec<Vec<(f64, usize)>> = vec![Vec::new(); faces.len()];
     for k in first..first + count {
         let (x, y, r) = (w.particles.x[k], w.particles.y[k], w.particles.radius[k]);
@@ -122,7 +137,7 @@ pub fn bond_first_layer(plan: &Plan, w: &mut World, faces: &[Face], first: usize
             }
         }
     }
-    for (face, disks) in faces.iter().zip(on.iter_mut()) {
+    for (f, (face, disks)) in faces.iter().zip(on.iter_mut()).enumerate() {
         disks.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let xs: Vec<f64> = disks.iter().map(|d| d.0).collect();
         for (&(x, k), l) in disks.iter().zip(tributary_lengths(&xs, face.xa, face.xb)) {
@@ -137,10 +152,13 @@ pub fn bond_first_layer(plan: &Plan, w: &mut World, faces: &[Face], first: usize
                 0.0,
                 0.0,
                 Material::Glass,
-                Kinematics::Dynamic,
+                face.kind,
                 face.sheet,
             );
-            w.attach(a, face.body);
+            if face.body != NO_FACE_BODY {
+                w.attach(a, face.body);
+            }
+            anchors.push((f, a));
             let d = (w.particles.y[k] - ya).abs();
             let (c, e) = match plan.adhesion {
                 Adhesion::Calibrated => materials::wall_adhesion_bond(plan, k as u32, a, l, d, t),
@@ -149,6 +167,7 @@ pub fn bond_first_layer(plan: &Plan, w: &mut World, faces: &[Face], first: usize
             w.bonds.push(Law::Parallel, BondClass::GlassPvb, c, e);
         }
     }
+    anchors
 }
 
 /// Stiffness per unit area (N/mm^3) of the shared-node pin, normal and shear: E* / t_i over
@@ -181,6 +200,7 @@ mod tests {
     fn faces_know_their_side() {
         let bottom = Face {
             body: 0,
+            kind: Kinematics::Dynamic,
             sheet: 0,
             xa: 0.0,
             xb: 1.0,

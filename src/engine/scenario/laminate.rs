@@ -43,7 +43,7 @@
 //! glue the two faces of a glass crack together through one grain; with this rule the load
 //! across a crack goes through the PVB packing only.
 
-use super::glass_wall::{self, Face};
+use super::glass_wall::{self, Face, NO_FACE_BODY};
 use super::materials::{self, BOND_GAP};
 use super::Specimen;
 use crate::engine::config::{Adhesion, GlassModel, Plan};
@@ -60,8 +60,9 @@ struct Glass {
     lattice_pairs: Vec<(u32, u32, f64, f64)>,
     obstacles: Vec<(f64, f64, f64)>,
     fragment_of: Vec<u32>,
-    /// Smooth interface: the face of every rigid fragment (both sheets).
+    /// The face of every fragment (both sheets, fragment order) and its interface-row disks.
     faces: Vec<Face>,
+    face_rows: Vec<Vec<u32>>,
 }
 
 /// Shape of the glass-PVB interface (module header).
@@ -75,12 +76,9 @@ pub enum GlassFace {
     Bumpy,
 }
 
-/// The interface a plan gets: smooth with rigid glass, bumpy with bonded glass.
-pub fn default_face(plan: &Plan) -> GlassFace {
-    match plan.glass_model {
-        GlassModel::Rigid => GlassFace::Smooth,
-        GlassModel::Bonded => GlassFace::Bumpy,
-    }
+/// The interface a plan gets: the smooth wall (engine physics.4).
+pub fn default_face(_plan: &Plan) -> GlassFace {
+    GlassFace::Smooth
 }
 
 /// Build the laminate with cracks at `cracks[sheet]` (x positions, mm; sheet 0 bottom, 1 top).
@@ -101,7 +99,7 @@ pub fn build_with(
     face: GlassFace,
     cancelled: &dyn Fn() -> bool,
 ) -> Result<Specimen, EngineError> {
-    let smooth = face == GlassFace::Smooth && plan.glass_model == GlassModel::Rigid;
+    let smooth = face == GlassFace::Smooth;
     let t = plan.width_mm;
     let mut w = World::new(t);
     w.length = plan.length_mm;
@@ -116,9 +114,13 @@ pub fn build_with(
         return Err(EngineError::Cancelled);
     }
     let coord = if smooth {
+        lattice_bonds(plan, &mut w, &glass);
         let coord = soft_bonds(plan, &mut w, n_glass);
         let n_pvb = pvb_count(&w, n_glass);
-        glass_wall::bond_first_layer(plan, &mut w, &glass.faces, n_glass, n_pvb);
+        let anchors = glass_wall::bond_first_layer(plan, &mut w, &glass.faces, n_glass, n_pvb);
+        if plan.glass_model == GlassModel::Bonded {
+            tie_anchors(plan, &mut w, &glass, &anchors);
+        }
         coord
     } else {
         bond_everything(plan, &mut w, &glass, n_glass)
@@ -223,18 +225,19 @@ fn fragment(plan: &Plan, w: &mut World, f: &Fragment, smooth: bool, glass: &mut 
             half: [0.5 * (xb - xa), 0.5 * hg],
             ..Default::default()
         });
-        let b = w.bodies.len() - 1;
-        glass.faces.push(Face {
-            body: b,
-            sheet,
-            xa,
-            xb,
-            y: if sheet == 0 { 0.0 } else { ti },
-        });
-        Some(b)
+        Some(w.bodies.len() - 1)
     } else {
         None
     };
+    glass.faces.push(Face {
+        body: body.unwrap_or(NO_FACE_BODY),
+        kind: f.kind,
+        sheet,
+        xa,
+        xb,
+        y: if sheet == 0 { 0.0 } else { ti },
+    });
+    glass.face_rows.push(Vec::new());
     let mut index = vec![u32::MAX; sites.len()];
     for (s, site) in sites.iter().enumerate() {
         let near_crack =
@@ -256,6 +259,7 @@ fn fragment(plan: &Plan, w: &mut World, f: &Fragment, smooth: bool, glass: &mut 
         glass.fragment_of.push(f.id);
         if site.row == 0 {
             glass.obstacles.push((site.x, site.y, rg));
+            glass.face_rows.last_mut().expect("pushed above").push(k);
         }
         if let Some(b) = body {
             w.attach(k, b);
@@ -329,10 +333,7 @@ fn bond_everything(plan: &Plan, w: &mut World, glass: &Glass, n_glass: usize) ->
     let t = plan.width_mm;
     let rigid = plan.glass_model == GlassModel::Rigid;
     debug_assert_eq!(glass.fragment_of.len(), n_glass);
-    for &(a, b, r, d) in &glass.lattice_pairs {
-        let (c, e) = materials::glass_bond(plan, a, b, r, r, d, t, false);
-        w.bonds.push(Law::Parallel, BondClass::GlassGlass, c, e);
-    }
+    lattice_bonds(plan, w, glass);
     let pairs = close_pairs(w, n_glass);
     let nearest_glass = nearest_glass(w, &pairs);
     if plan.adhesion == Adhesion::SharedNodes && rigid {
@@ -381,6 +382,42 @@ fn bond_everything(plan: &Plan, w: &mut World, glass: &Glass, n_glass: usize) ->
         }
     }
     coord
+}
+
+/// The glass lattice bonds of the bonded glass model (none with rigid glass).
+fn lattice_bonds(plan: &Plan, w: &mut World, glass: &Glass) {
+    for &(a, b, r, d) in &glass.lattice_pairs {
+        let (c, e) = materials::glass_bond(plan, a, b, r, r, d, plan.width_mm, false);
+        w.bonds.push(Law::Parallel, BondClass::GlassGlass, c, e);
+    }
+}
+
+/// Smooth wall with bonded glass (no rigid body to carry the anchors): each anchor gets the
+/// scaled mass of a glass disk of its radius and is tied to the two interface-row disks of its
+/// fragment nearest in x by unbreakable glass-glass bonds (lattice stiffness), so the face
+/// point moves with the glass under it.
+fn tie_anchors(plan: &Plan, w: &mut World, glass: &Glass, anchors: &[(usize, u32)]) {
+    let t = plan.width_mm;
+    for &(f, a) in anchors {
+        let a_us = a as usize;
+        let ra = w.particles.radius[a_us];
+        let (m, i) = materials::disk_mass(ra, plan.glass.density_kg_m3, plan.mass_scale, t);
+        let p = &mut w.particles;
+        (p.mass[a_us], p.inertia[a_us]) = (m, i);
+        (p.inv_mass[a_us], p.inv_inertia[a_us]) = (1.0 / m, 1.0 / i);
+        let mut row: Vec<u32> = glass.face_rows[f].clone();
+        let xa = p.x[a_us];
+        row.sort_by(|&g, &h| {
+            let (dg, dh) = ((p.x[g as usize] - xa).abs(), (p.x[h as usize] - xa).abs());
+            dg.total_cmp(&dh).then(g.cmp(&h))
+        });
+        for &g in row.iter().take(2) {
+            let (gu, rg) = (g as usize, p.radius[g as usize]);
+            let d = ((p.x[gu] - xa).powi(2) + (p.y[gu] - p.y[a_us]).powi(2)).sqrt();
+            let (c, e) = materials::glass_bond(plan, g, a, rg, ra, d, t, true);
+            w.bonds.push(Law::Parallel, BondClass::GlassGlass, c, e);
+        }
+    }
 }
 
 /// Number of PVB disks from index `first` on (they are contiguous, before any wall anchor).
