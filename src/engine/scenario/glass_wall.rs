@@ -1,4 +1,4 @@
-//! Smooth glass wall: the glass-PVB interface of a rigid glass fragment as a flat face (y = 0 for
+//! Smooth glass wall: the glass-PVB interface of a glass fragment as a flat face (y = 0 for
 //! the bottom sheet, y = t_i for the top), independent of the glass disk radius
 //! (`docs/physics.md`, Glass-PVB interface).
 //!
@@ -6,6 +6,9 @@
 //! radius) is bonded to the face of the fragment under its centre, x_a <= x < x_b. The bond is
 //! anchored at a member point of the rigid fragment (an "anchor" disk of the fragment, inside the
 //! glass, tangent to the face below the PVB centre), so it moves with the fragment's body frame.
+//! Bonded glass has no rigid body: there the anchor is a glass disk of its own (scaled glass
+//! mass) tied by unbreakable lattice bonds to the two interface-row disks nearest in x
+//! (`laminate::tie_anchors`).
 //! Its section is the disk's tributary length along the face times the specimen width b:
 //!
 //!   L_k = min(x_b, (x_k + x_{k+1}) / 2) - max(x_a, (x_{k-1} + x_k) / 2)   (x sorted on the face)
