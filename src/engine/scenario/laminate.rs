@@ -76,9 +76,17 @@ pub enum GlassFace {
     Bumpy,
 }
 
-/// The interface a plan gets: the smooth wall (engine physics.4).
-pub fn default_face(_plan: &Plan) -> GlassFace {
-    GlassFace::Smooth
+/// The interface a plan gets: the smooth wall (engine physics.4), except with the
+/// `glass_contact` effect, which keeps the bumpy interface: wall anchors near a crack reach over
+/// the crack line into the neighbouring fragment's crack-face disks, and a glass-glass contact
+/// there would push the fragments apart with the lattice stiffness (measured: -259 kN at rest,
+/// coarse N50 10). A limitation until anchors are kept out of glass-glass contact.
+pub fn default_face(plan: &Plan) -> GlassFace {
+    if plan.has_effect("glass_contact") {
+        GlassFace::Bumpy
+    } else {
+        GlassFace::Smooth
+    }
 }
 
 /// Build the laminate with cracks at `cracks[sheet]` (x positions, mm; sheet 0 bottom, 1 top).
