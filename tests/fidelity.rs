@@ -236,7 +236,7 @@ fn bonded_strip_on_a_smooth_wall_has_the_interface_stiffness_per_unit_length() {
 fn smooth_wall_specimen_is_independent_of_the_glass_disk_radius() {
     use fraglam::engine::world::{BondClass, Material};
     let build = |r: f64| {
-        let spec = json!({"test": "mtct", "resolution": "coarse", "n50": 10,
+        let spec = json!({"test": "mtct", "resolution": "coarse", "n50": 10, "interface": {"shape": "smooth"},
                           "glass": {"disk_radius_mm": r}});
         let plan = parse_spec(&spec).expect("valid spec");
         fraglam::engine::scenario::build(&plan, &|| false).expect("built")

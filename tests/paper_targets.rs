@@ -19,11 +19,9 @@ fn steady_force(r: &RunResult) -> f64 {
 }
 
 /// Paper 2.2: TCT (125 x 40 mm, 5 / 1.34 / 5 mm) delaminates at a steady force of about 300 N.
-/// A stated miss since engine physics.4: with Table 2 per unit interface area on the smooth
-/// glass wall the steady force is 207 +- 4 N (seeds 1-3; docs/fidelity.md, section 6, with the
-/// energy balance that explains it). Not loosened: run it with `--ignored`.
+/// On the default bumpy interface; the smooth wall (`interface.shape` smooth) misses it,
+/// 228 +- 27 N at mass_scale 40 (docs/fidelity.md, section 6).
 #[test]
-#[ignore = "stated miss since physics.4: 207 N against ~300 N (docs/fidelity.md, section 6)"]
 fn tct_steady_delamination_force_is_about_300_n() {
     let a = sim(json!({"test": "tct", "snapshots": 0}));
     let fa = steady_force(&a);
@@ -34,13 +32,9 @@ fn tct_steady_delamination_force_is_about_300_n() {
 }
 
 /// TCT delaminates with a plateau, and the quasi-static check: halving the mass-scaling factor
-/// changes the steady force by < 3 %. Fails since physics.4 at the default mass scale: on the
-/// smooth wall the TCT debonds in dynamic bursts at 160 (steady force 209 N), 80 gives 270 N,
-/// 40 gives 258 N and 20 252 N (2.6 %, converged): the default `mass_scale` must come down to
-/// about 40 for this interface (docs/fidelity.md, section 6). Not loosened: run it with
-/// `--ignored`.
+/// changes the steady force by < 3 % (default bumpy interface; the smooth wall is not
+/// quasi-static at 160: 209 N, 270 N at 80, 258 N at 40, 252 N at 20; docs/fidelity.md, section 6).
 #[test]
-#[ignore = "fails since physics.4: mass_scale 160 -> 80 moves the smooth-wall TCT 209 -> 270 N (docs/fidelity.md, section 6)"]
 fn tct_delaminates_with_a_plateau_and_mass_scaling_converged() {
     let a = sim(json!({"test": "tct", "snapshots": 0}));
     let fa = steady_force(&a);
@@ -167,12 +161,13 @@ fn ensemble_modulus(mut spec: Value, seeds: u64) -> f64 {
     sum / seeds as f64
 }
 
-/// Issue 14, coarse 2-seed ensemble: offset cracks stiffen (ratio > 1) and the gain falls with
+/// Issue 14, coarse 2-seed ensemble on the smooth wall: offset cracks stiffen (ratio > 1) and the gain falls with
 /// N50 (paper Fig. 7), on ensemble means rather than one packing.
 #[test]
 fn coarse_ensemble_offset_over_aligned_ratio_is_above_one_and_falls() {
     let ratio = |n50: f64| {
-        let base = json!({"test": "mtct", "resolution": "coarse", "n50": n50});
+        let base = json!({"test": "mtct", "resolution": "coarse", "n50": n50,
+            "interface": {"shape": "smooth"}});
         let mut off = base.clone();
         off["cracks"] = json!("offset");
         ensemble_modulus(off, 2) / ensemble_modulus(base, 2)
@@ -185,13 +180,14 @@ fn coarse_ensemble_offset_over_aligned_ratio_is_above_one_and_falls() {
     );
 }
 
-/// Issue 14: the interface does not depend on the glass disk radius: halving it (0.5 -> 0.25
+/// Issue 14: the smooth-wall interface does not depend on the glass disk radius: halving it (0.5 -> 0.25
 /// mm) changes the aligned N50 10 initial modulus by < 5 % (coarse, 2 seeds).
 #[test]
 fn coarse_ensemble_modulus_does_not_depend_on_the_glass_disk_radius() {
     let e = |r: f64| {
         ensemble_modulus(
-            json!({"test": "mtct", "resolution": "coarse", "n50": 10, "glass": {"disk_radius_mm": r}}),
+            json!({"test": "mtct", "resolution": "coarse", "n50": 10,
+                "interface": {"shape": "smooth"}, "glass": {"disk_radius_mm": r}}),
             2,
         )
     };

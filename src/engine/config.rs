@@ -88,6 +88,18 @@ pub enum GlassModel {
     Bonded,
 }
 
+/// Shape of the glass-PVB interface (`scenario::laminate`, module header; docs/fidelity.md, section 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InterfaceShape {
+    /// The interface row of glass disks carries the adhesion (Table 2 per bond of area 2 r b):
+    /// the paper's discretisation, on which its TCT calibration (~300 N) was made.
+    Bumpy,
+    /// A flat face per fragment, first-layer PVB bonded on its tributary length (Table 2 per
+    /// unit interface area): independent of the glass disk radius.
+    Smooth,
+}
+
 /// Softening-slope convention of the PVB soft bond (docs/physics.md, Soft bond).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -144,6 +156,8 @@ pub struct InterfaceParams {
     pub friction_angle_deg: f64,
     /// Friction coefficient of the contact after debonding.
     pub friction: f64,
+    /// Shape of the interface: glass-disk row or flat face.
+    pub shape: InterfaceShape,
 }
 
 /// Glass parameters.

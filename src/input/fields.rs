@@ -389,6 +389,8 @@ pub static FIELDS: &[Field] = &[
     number("interface.friction_angle_deg", "deg", Num(25.0), range(0.0, 89.0), LAMINATES, "friction angle (pb_fa)"),
     number("interface.friction", "-", Num(0.5), range(0.0, 10.0), LAMINATES,
         "friction coefficient of the contact after debonding (not given in the paper)"),
+    choice("interface.shape", &["bumpy", "smooth"], DefaultValue::Choice("bumpy"), LAMINATES,
+        "glass-PVB interface: the interface row of glass disks carries the adhesion (`bumpy`, the paper's discretisation and TCT calibration) or a flat face per fragment with Table 2 per unit area (`smooth`: independent of the glass disk radius, but TCT 228 N and quasi-static only at mass_scale <= 40; docs/fidelity.md, section 6)"),
     number("glass.young_mpa", "MPa", Num(70_000.0), pos(1e7), LAMINATES, "Young's modulus"),
     number("glass.poisson", "-", Num(0.22), range(0.0, 1.0 / 3.0), LAMINATES,
         "Poisson's ratio (the plane-stress hexagonal lattice needs nu <= 1/3)"),

@@ -9,7 +9,7 @@ use super::fields::{did_you_mean, num, Bounds};
 use super::read::Input;
 use super::{EffectSpec, SpecError, MAX_PARTICLES};
 use crate::engine::config::{
-    EffectPlan, GlassParams, InterfaceParams, Plan, PvbParams, Sizes, TestKind,
+    EffectPlan, GlassParams, InterfaceParams, InterfaceShape, Plan, PvbParams, Sizes, TestKind,
 };
 use crate::engine::effects::registry;
 
@@ -47,7 +47,22 @@ pub(super) fn plan(input: &Input) -> Result<Plan, SpecError> {
         sizes,
     };
     check_size(&plan)?;
+    check_interface(&plan)?;
     Ok(plan)
+}
+
+/// The smooth glass wall keeps anchor members that reach over a crack line into the next
+/// fragment's crack-face disks, so glass-glass contact there would push the fragments apart
+/// with the lattice stiffness (docs/fidelity.md, section 6): the two are not combined.
+fn check_interface(plan: &Plan) -> Result<(), SpecError> {
+    if plan.interface.shape == InterfaceShape::Smooth && plan.has_effect("glass_contact") {
+        return Err(SpecError::new(
+            "interface.shape",
+            "`smooth` cannot be combined with glass-glass contact (`glass_contact`): use `bumpy`"
+                .to_string(),
+        ));
+    }
+    Ok(())
 }
 
 /// Particle radii of the resolution and the glass disk radius.
@@ -188,6 +203,7 @@ fn interface(input: &Input) -> Result<InterfaceParams, SpecError> {
         cohesion_mpa: input.num("interface.cohesion_mpa")?,
         friction_angle_deg: input.num("interface.friction_angle_deg")?,
         friction: input.num("interface.friction")?,
+        shape: input.choice("interface.shape"),
     })
 }
 

@@ -13,7 +13,8 @@
 //! its crack-face columns (for the optional glass-glass contact). Glass model `bonded`: every disk
 //! is kept, lattice neighbours inside a fragment are parallel-bonded.
 //!
-//! Interface (`GlassFace`). `Smooth` (default with rigid glass, engine physics.4): each rigid
+//! Interface (`GlassFace`, chosen by `interface.shape`; see `default_face`). `Smooth` (engine
+//! physics.4, rigid or bonded glass): each
 //! fragment has a flat face (y = 0 bottom sheet, y = t_i top); the PVB is packed between the two
 //! flat faces (porosity against the band L x t_i) and every first-layer PVB disk is bonded to the
 //! face of the fragment under its centre on its tributary length x b, through an anchor member
@@ -21,7 +22,7 @@
 //! stiffness and strength per unit interface area, independent of both disk radii; shared nodes
 //! pin the same disks to the face by an unbreakable hinge, and they stay PVB disks (their soft
 //! bonds keep deforming). Only the crack-face columns of glass disks are kept (for the optional
-//! glass-glass contact). `Bumpy` (bonded glass, and rigid glass through `build_with`): the
+//! glass-glass contact). `Bumpy` (the default): the
 //! interface row of glass disks carries the adhesion, as described next.
 //!
 //! Bumpy: PVB is packed by radius growth between the two interface rows (the glass disks act as fixed
@@ -46,7 +47,7 @@
 use super::glass_wall::{self, Face, NO_FACE_BODY};
 use super::materials::{self, BOND_GAP};
 use super::Specimen;
-use crate::engine::config::{Adhesion, GlassModel, Plan};
+use crate::engine::config::{Adhesion, GlassModel, InterfaceShape, Plan};
 use crate::engine::contact::neighbor::Grid;
 use crate::engine::packing::{expansive, hex};
 use crate::engine::world::{Body, BondClass, Kinematics, Law, Material, World, NO_BODY, NO_SHEET};
@@ -76,16 +77,17 @@ pub enum GlassFace {
     Bumpy,
 }
 
-/// The interface a plan gets: the smooth wall (engine physics.4), except with the
-/// `glass_contact` effect, which keeps the bumpy interface: wall anchors near a crack reach over
-/// the crack line into the neighbouring fragment's crack-face disks, and a glass-glass contact
-/// there would push the fragments apart with the lattice stiffness (measured: -259 kN at rest,
-/// coarse N50 10). A limitation until anchors are kept out of glass-glass contact.
+/// The interface a plan asks for (`interface.shape`, default `bumpy`). Why bumpy stays the
+/// default: with Table 2 per unit interface area the smooth wall gives a TCT steady force of
+/// 207 N at mass_scale 160 and 228 +- 27 N at 40, where it is quasi-static (the paper's 300 N is
+/// met by the bumpy row, 325 +- 28 N), so the paper's adhesion calibration belongs to its
+/// bumpy discretisation (docs/fidelity.md, section 6). The smooth wall is never combined with
+/// the `glass_contact` effect (input validation): wall anchors near a crack reach over the
+/// crack line into the neighbouring fragment's crack-face disks (measured: -259 kN at rest).
 pub fn default_face(plan: &Plan) -> GlassFace {
-    if plan.has_effect("glass_contact") {
-        GlassFace::Bumpy
-    } else {
-        GlassFace::Smooth
+    match plan.interface.shape {
+        InterfaceShape::Smooth if !plan.has_effect("glass_contact") => GlassFace::Smooth,
+        _ => GlassFace::Bumpy,
     }
 }
 
