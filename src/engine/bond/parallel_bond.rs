@@ -7,9 +7,11 @@
 //!   tensile failure if sigma >= sigma_c, shear failure if tau >= tau_c; on failure the bond and
 //!   its force, moment and stiffness are removed (a linear frictional contact takes over).
 
-use super::{BondCore, BondExt, LawOut, INTACT};
+use super::{BondCore, BondExt, LawOut, BROKEN_SHEAR, BROKEN_TENSION, INTACT};
 
-/// Advance one parallel bond by one step. `mcf` is the moment-contribution factor beta.
+/// Advance one parallel bond by one step. `mcf` is the moment-contribution factor beta. A bond
+/// that breaks returns its new state with meaningless forces (the kernel drops them); the
+/// output is built in one place from scalars (see `soft_bond::update` for why).
 #[inline(always)]
 pub fn update(
     core: &BondCore,
@@ -24,26 +26,27 @@ pub fn update(
     let m = ext.kn_i * theta;
     let sigma_avg = t * ext.inv_area;
     let sigma = sigma_avg + mcf * m.abs() * ext.rbar_over_i;
-    if sigma >= ext.ten {
-        return LawOut::BROKEN_T;
-    }
     let tau = ext.fs.abs() * ext.inv_area;
     let tau_c = ext.coh - sigma_avg.min(ext.ten) * ext.tan_phi;
-    if tau >= tau_c {
-        return LawOut::BROKEN_S;
-    }
+    let state = if sigma >= ext.ten {
+        BROKEN_TENSION
+    } else if tau >= tau_c {
+        BROKEN_SHEAR
+    } else {
+        INTACT
+    };
     LawOut {
         t,
         fs: ext.fs,
         m,
-        state: INTACT,
+        state,
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::engine::bond::{bond_section, BROKEN_SHEAR, BROKEN_TENSION};
+    use crate::engine::bond::bond_section;
 
     /// Table 2 glass-PVB bond between a 0.25 mm glass disk and a 0.115 mm PVB disk, t = 40 mm.
     fn table2() -> (BondCore, BondExt) {

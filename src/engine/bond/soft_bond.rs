@@ -14,7 +14,7 @@
 //! After removal the pair interacts through the linear frictional contact ("friction acts before
 //! the shear strength completely declines to zero", paper section 2.1).
 
-use super::{BondCore, BondExt, LawOut, INTACT, SOFTENING};
+use super::{BondCore, BondExt, LawOut, BROKEN_SHEAR, BROKEN_TENSION, INTACT, SOFTENING};
 
 /// Parameters shared by all PVB soft bonds.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,7 +44,15 @@ impl SoftLaw {
     }
 }
 
-/// Advance one soft bond by one step.
+/// Advance one soft bond by one step. A bond that breaks returns its new state with
+/// meaningless forces (the kernel drops them).
+///
+/// Intact bonds below their peak (nearly all of them, nearly always) keep the secant factor
+/// D = 1 and the cohesion unscaled: the peak, softening and removal branches live in the cold
+/// `soften`, out of the hot loop; 1 x is x in IEEE arithmetic, so D = 1 changes no bit. The
+/// output is built in one place from scalars: returning different whole structs from several
+/// branches made the compiler merge them through the stack, and the wider reload of narrower
+/// stores stalled store forwarding on every bond.
 #[inline(always)]
 pub fn update(
     core: &BondCore,
@@ -65,33 +73,18 @@ pub fn update(
     }
     u += law.mcf * ext.rbar * theta.abs();
     let mut state = state;
-    let mut d = 1.0;
-    let mut coh = ext.coh;
-    if state == INTACT && kn * u >= ext.ten {
-        if law.soft <= 0.0 {
-            return LawOut::BROKEN_T;
-        }
-        state = SOFTENING;
-        ext.umax = u;
-    }
-    if state == SOFTENING {
-        if u > ext.umax {
-            ext.umax = u;
-        }
-        let uc = ext.ten / kn;
-        let sigma_t = ext.ten - law.slope(kn) * (ext.umax - uc);
-        if sigma_t <= law.cut * ext.ten {
-            return LawOut::BROKEN_T;
-        }
-        d = sigma_t / (kn * ext.umax);
-        coh *= sigma_t / ext.ten;
+    let (mut d, mut coh) = (1.0, ext.coh);
+    if state != INTACT || kn * u >= ext.ten {
+        (d, coh) = soften(ext, &mut state, kn, u, law);
     }
     let t = if t_el > 0.0 { d * t_el } else { t_el };
     let m = d * ext.kn_i * theta;
-    ext.fs -= d * ext.ks_a * dus;
-    let tau = ext.fs.abs() * ext.inv_area;
-    if tau >= coh - (t * ext.inv_area).min(ext.ten) * ext.tan_phi {
-        return LawOut::BROKEN_S;
+    if state != BROKEN_TENSION {
+        ext.fs -= d * ext.ks_a * dus;
+        let tau = ext.fs.abs() * ext.inv_area;
+        if tau >= coh - (t * ext.inv_area).min(ext.ten) * ext.tan_phi {
+            state = BROKEN_SHEAR;
+        }
     }
     LawOut {
         t,
@@ -101,10 +94,38 @@ pub fn update(
     }
 }
 
+/// Peak, softening and removal in tension of a soft bond at elongation `u`: updates the state
+/// and the largest elongation, returns the secant factor D and the effective cohesion.
+#[cold]
+#[inline(never)]
+fn soften(ext: &mut BondExt, state: &mut u8, kn: f64, u: f64, law: &SoftLaw) -> (f64, f64) {
+    if *state == INTACT && kn * u >= ext.ten {
+        if law.soft <= 0.0 {
+            *state = BROKEN_TENSION;
+            return (0.0, 0.0);
+        }
+        *state = SOFTENING;
+        ext.umax = u;
+    }
+    if *state != SOFTENING {
+        return (1.0, ext.coh);
+    }
+    if u > ext.umax {
+        ext.umax = u;
+    }
+    let uc = ext.ten / kn;
+    let sigma_t = ext.ten - law.slope(kn) * (ext.umax - uc);
+    if sigma_t <= law.cut * ext.ten {
+        *state = BROKEN_TENSION;
+        return (0.0, 0.0);
+    }
+    (sigma_t / (kn * ext.umax), ext.coh * (sigma_t / ext.ten))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::engine::bond::{bond_section, BROKEN_TENSION};
+    use crate::engine::bond::bond_section;
 
     /// Table 1 bond between two 0.115 mm PVB disks (kn = E*/(R1+R2) = 8/0.23 MPa/mm), t = 1 mm.
     fn table1() -> (BondCore, BondExt, f64) {

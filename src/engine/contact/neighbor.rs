@@ -14,6 +14,8 @@ pub struct Grid {
     start: Vec<u32>,
     items: Vec<u32>,
     cell_of: Vec<u32>,
+    /// Fill cursor per cell during `build` (kept to spare the allocation).
+    fill: Vec<u32>,
 }
 
 impl Grid {
@@ -59,14 +61,13 @@ impl Grid {
         self.items.clear();
         self.items.resize(n, 0);
         // fill in particle order so each cell lists particles by increasing index
-        let mut fill = std::mem::take(&mut self.start);
-        let snapshot = fill.clone();
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.start);
         for k in 0..n {
             let c = self.cell_of[k] as usize;
-            self.items[fill[c] as usize] = k as u32;
-            fill[c] += 1;
+            self.items[self.fill[c] as usize] = k as u32;
+            self.fill[c] += 1;
         }
-        self.start = snapshot;
     }
 
     #[inline]

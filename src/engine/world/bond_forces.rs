@@ -9,7 +9,7 @@
 //! the scatter of forces. A bond that breaks frees its pair for the contact list
 //! (`neighbours.rs::add_freed_pairs`). No allocation (the freed list keeps its capacity).
 
-use super::kinematics::{pair_kin, RunAcc};
+use super::kinematics::{centres, pair_kin_at, Centre, RunAcc, BLOCK};
 use super::{Bonds, World};
 use crate::engine::bond::{self, parallel_bond, soft_bond, spring, LawOut};
 
@@ -39,21 +39,26 @@ impl World {
             ..
         } = &mut self.bonds;
         let (p, freed) = (&mut self.particles, &mut self.freed);
-        for b in soft.clone() {
-            let st = state[b];
-            if !bond::carries_load(st) {
-                continue;
-            }
-            let c = &core[b];
-            let (i, j) = (c.i as usize, c.j as usize);
-            let k = pair_kin(p, i, j, ext[b].arm_i, dt);
-            let o = soft_bond::update(c, &mut ext[b], st, k.d - c.d0, k.dus, k.theta, &law);
-            state[b] = o.state;
-            if bond::carries_load(o.state) {
-                acc.apply(p, i, j, &k, o.t, o.fs, o.m);
-            } else {
-                broke += 1;
-                freed.push((c.i, c.j));
+        let mut cen = [Centre::default(); BLOCK];
+        for b0 in soft.clone().step_by(BLOCK) {
+            let b1 = (b0 + BLOCK).min(soft.end);
+            centres(p, &core[b0..b1], &mut cen);
+            for (b, g) in (b0..b1).zip(&cen) {
+                let st = state[b];
+                if !bond::carries_load(st) {
+                    continue;
+                }
+                let c = &core[b];
+                let (i, j) = (c.i as usize, c.j as usize);
+                let k = pair_kin_at(p, i, j, g, ext[b].arm_i, dt);
+                let o = soft_bond::update(c, &mut ext[b], st, k.d - c.d0, k.dus, k.theta, &law);
+                state[b] = o.state;
+                if bond::carries_load(o.state) {
+                    acc.apply(p, i, j, &k, o.t, o.fs, o.m);
+                } else {
+                    broke += 1;
+                    freed.push((c.i, c.j));
+                }
             }
         }
         broke
@@ -73,20 +78,26 @@ impl World {
             ..
         } = &mut self.bonds;
         let (p, freed) = (&mut self.particles, &mut self.freed);
-        for b in parallel.clone() {
-            if state[b] != bond::INTACT {
-                continue;
-            }
-            let c = &core[b];
-            let (i, j) = (c.i as usize, c.j as usize);
-            let k = pair_kin(p, i, j, ext[b].arm_i, dt);
-            let o: LawOut = parallel_bond::update(c, &mut ext[b], k.d - c.d0, k.dus, k.theta, mcf);
-            state[b] = o.state;
-            if o.state == bond::INTACT {
-                acc.apply(p, i, j, &k, o.t, o.fs, o.m);
-            } else {
-                broke += 1;
-                freed.push((c.i, c.j));
+        let mut cen = [Centre::default(); BLOCK];
+        for b0 in parallel.clone().step_by(BLOCK) {
+            let b1 = (b0 + BLOCK).min(parallel.end);
+            centres(p, &core[b0..b1], &mut cen);
+            for (b, g) in (b0..b1).zip(&cen) {
+                if state[b] != bond::INTACT {
+                    continue;
+                }
+                let c = &core[b];
+                let (i, j) = (c.i as usize, c.j as usize);
+                let k = pair_kin_at(p, i, j, g, ext[b].arm_i, dt);
+                let o: LawOut =
+                    parallel_bond::update(c, &mut ext[b], k.d - c.d0, k.dus, k.theta, mcf);
+                state[b] = o.state;
+                if o.state == bond::INTACT {
+                    acc.apply(p, i, j, &k, o.t, o.fs, o.m);
+                } else {
+                    broke += 1;
+                    freed.push((c.i, c.j));
+                }
             }
         }
         broke

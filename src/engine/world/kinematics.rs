@@ -6,6 +6,7 @@
 //!   relative rotation theta = angle_j - angle_i.
 
 use super::Particles;
+use crate::engine::bond::BondCore;
 
 /// Centre distance of particles i and j, mm (floored so that coincident centres give a normal).
 #[inline(always)]
@@ -35,8 +36,62 @@ pub(super) struct PairKin {
 #[inline(always)]
 pub(super) fn pair_kin(p: &Particles, i: usize, j: usize, arm_i: f64, dt: f64) -> PairKin {
     let (dx, dy, d) = centre_distance(p, i, j);
-    let inv_d = 1.0 / d;
-    let (nx, ny) = (dx * inv_d, dy * inv_d);
+    let g = Centre {
+        dx,
+        dy,
+        d,
+        inv_d: 1.0 / d,
+    };
+    pair_kin_at(p, i, j, &g, arm_i, dt)
+}
+
+/// Bonds per block of `centres`.
+pub(super) const BLOCK: usize = 32;
+
+/// Centre line of a pair: separation (mm), distance d (mm) and 1 / d.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Centre {
+    dx: f64,
+    dy: f64,
+    d: f64,
+    inv_d: f64,
+}
+
+/// The centre lines of a block of bonds (at most `BLOCK`), computed ahead of their laws. The
+/// square root and the division are the longest-latency steps of a bond; in the one-pass loop
+/// every later step of the bond waits for them and too few bonds fit in flight to hide that.
+/// A short loop of independent bonds keeps the divider busy instead. Same operations as
+/// `centre_distance` and `pair_kin`, so the same bits.
+#[inline(always)]
+pub(super) fn centres(p: &Particles, core: &[BondCore], out: &mut [Centre; BLOCK]) {
+    let n = p.len();
+    let (x, y) = (&p.x[..n], &p.y[..n]);
+    for (o, c) in out.iter_mut().zip(core) {
+        let (i, j) = (c.i as usize, c.j as usize);
+        let dx = x[j] - x[i];
+        let dy = y[j] - y[i];
+        let d = (dx * dx + dy * dy).sqrt().max(1e-12);
+        *o = Centre {
+            dx,
+            dy,
+            d,
+            inv_d: 1.0 / d,
+        };
+    }
+}
+
+/// `pair_kin` from a precomputed centre line.
+#[inline(always)]
+pub(super) fn pair_kin_at(
+    p: &Particles,
+    i: usize,
+    j: usize,
+    g: &Centre,
+    arm_i: f64,
+    dt: f64,
+) -> PairKin {
+    let d = g.d;
+    let (nx, ny) = (g.dx * g.inv_d, g.dy * g.inv_d);
     // contact point splits the centre distance in proportion to the radii (arm_i = Ri / (Ri +
     // Rj), fixed per pair), so a rigid rotation of a stretched pair produces no shear
     let li = d * arm_i;

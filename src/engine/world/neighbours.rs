@@ -76,6 +76,11 @@ impl World {
         fresh.clear();
         grid.for_each_pair(|i, j| {
             let p = &self.particles;
+            // members of one rigid fragment never interact (the cheapest filter first; the
+            // order of the filters does not change which pairs are kept)
+            if p.body[i] != NO_BODY && p.body[i] == p.body[j] {
+                return;
+            }
             let cut = p.radius[i] + p.radius[j] + skin;
             let (dx, dy) = (p.x[j] - p.x[i], p.y[j] - p.y[i]);
             if dx * dx + dy * dy >= cut * cut {
