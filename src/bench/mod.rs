@@ -88,6 +88,10 @@ pub struct AllArgs {
     /// Skip the 20-case sweep.
     #[arg(long)]
     pub no_sweep: bool,
+    /// Also run the sweep with packing seeds 1..=N per case (the seed-ensemble figure beside
+    /// the one-seed sweep; issue 10's target: 3 seeds in <= 60 s on 2 cores); 0 or 1: off.
+    #[arg(long, default_value_t = 0)]
+    pub seeds: u64,
     /// Also run the convergence check (half dt, half mass scaling) on one MTCT case.
     #[arg(long)]
     pub convergence: bool,

@@ -58,8 +58,27 @@ pub fn run_spec(label: &str, spec: Value) -> Result<CaseRun, String> {
     })
 }
 
-/// Specs of the sweep: the paper's 20 cases, or 4 coarse ones to 10 mm in quick mode.
-pub fn sweep_specs(quick: bool) -> Vec<(String, Value)> {
+/// Specs of the sweep: the paper's 20 cases, or 4 coarse ones to 10 mm in quick mode, each with
+/// the packing seeds 1..=`seeds` (seed 1 is the spec default; `seeds` <= 1: one run per case,
+/// the spec without a seed field).
+pub fn sweep_specs(quick: bool, seeds: u64) -> Vec<(String, Value)> {
+    let one = one_seed_specs(quick);
+    if seeds <= 1 {
+        return one;
+    }
+    let mut out = Vec::new();
+    for (label, spec) in one {
+        for seed in 1..=seeds {
+            let mut s = spec.clone();
+            s["seed"] = json!(seed);
+            out.push((format!("{label} seed {seed}"), s));
+        }
+    }
+    out
+}
+
+/// The sweep's cases with the default packing seed.
+fn one_seed_specs(quick: bool) -> Vec<(String, Value)> {
     let n50s: &[f64] = if quick { &[10.0, 80.0] } else { &N50S };
     let mut out = Vec::new();
     for &n50 in n50s {
@@ -88,12 +107,15 @@ pub fn sweep_specs(quick: bool) -> Vec<(String, Value)> {
 pub struct SweepRun {
     pub cases: Vec<CaseRun>,
     pub threads: usize,
+    /// Packing seeds per case.
+    pub seeds: u64,
     pub wall_s: f64,
 }
 
-/// Run the sweep across cases on a rayon pool of `threads` threads.
-pub fn sweep(quick: bool, threads: usize) -> Result<SweepRun, String> {
-    let specs = sweep_specs(quick);
+/// Run the sweep (`seeds` packing seeds per case) across cases on a rayon pool of `threads`
+/// threads.
+pub fn sweep(quick: bool, threads: usize, seeds: u64) -> Result<SweepRun, String> {
+    let specs = sweep_specs(quick, seeds);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.max(1))
         .build()
@@ -118,6 +140,7 @@ pub fn sweep(quick: bool, threads: usize) -> Result<SweepRun, String> {
     Ok(SweepRun {
         cases: done.into_iter().map(|d| d.1).collect(),
         threads: threads.max(1),
+        seeds: seeds.max(1),
         wall_s: t.elapsed().as_secs_f64(),
     })
 }

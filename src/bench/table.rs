@@ -104,7 +104,68 @@ fn print(lines: &[Line]) {
     }
 }
 
-/// Run everything and print the table. Long (about 130 lines) on purpose: it is the table's
+/// The table line of a sweep (after printing its cases).
+fn sweep_line(s: &sweep::SweepRun, quick: bool) -> Line {
+    let psteps: f64 = s
+        .cases
+        .iter()
+        .map(|c| c.particles() as f64 * c.steps() as f64)
+        .sum();
+    let loop_s: f64 = s
+        .cases
+        .iter()
+        .map(|c| c.result.diagnostics.wall_time_s)
+        .sum();
+    let np: Vec<usize> = s.cases.iter().map(|c| c.particles()).collect();
+    let nb: Vec<u64> = s.cases.iter().map(|c| c.bonds()).collect();
+    println!(
+        "\nsweep cases ({} threads, {} seed(s) per case, {:.1} s wall):",
+        s.threads, s.seeds, s.wall_s
+    );
+    let sub: Vec<Line> = s.cases.iter().map(|c| case_line(&c.label, c)).collect();
+    print(&sub);
+    println!();
+    let cases = s.cases.len() as u64 / s.seeds;
+    let note = if quick {
+        "quick mode: not the paper sweep, no target".to_string()
+    } else if s.seeds >= 3 {
+        format!(
+            "target (3 seeds) <= 60 s wall on 2 cores: {}",
+            if s.wall_s <= 60.0 { "met" } else { "NOT met" }
+        )
+    } else {
+        "one seed per case".to_string()
+    };
+    Line {
+        scenario: format!(
+            "MTCT sweep {cases} cases x {} seed(s) ({})",
+            s.seeds,
+            if quick {
+                "coarse, 10 mm"
+            } else {
+                "paper, 50 mm"
+            }
+        ),
+        particles: format!(
+            "{}..{}",
+            np.iter().min().unwrap_or(&0),
+            np.iter().max().unwrap_or(&0)
+        ),
+        bonds: format!(
+            "{}..{}",
+            nb.iter().min().unwrap_or(&0),
+            nb.iter().max().unwrap_or(&0)
+        ),
+        steps: s.cases.iter().map(|c| c.steps()).sum(),
+        wall_s: s.wall_s,
+        loop_s,
+        particle_steps_per_s: psteps / s.wall_s.max(1e-12),
+        threads: s.threads,
+        note,
+    }
+}
+
+/// Run everything and print the table. Long (about 90 lines) on purpose: it is the table's
 /// script, one block per benchmark in print order; splitting it would scatter the layout.
 pub fn all(a: &AllArgs) -> Result<(), String> {
     let started = super::now_utc();
@@ -146,7 +207,7 @@ pub fn all(a: &AllArgs) -> Result<(), String> {
             .collect();
         if cost.len() == 3 {
             eprintln!(
-                "strip spring: cost per particle-step 32k / 2k = {:.3} (target <= 1.15)",
+                "strip spring: cost per particle-step 32k / 2k = {:.3} (target <= 1.10)",
                 cost[2] / cost[0]
             );
         }
@@ -162,60 +223,14 @@ pub fn all(a: &AllArgs) -> Result<(), String> {
         lines.push(case_line(&format!("{} {res}", test.to_uppercase()), &c));
     }
     if !a.no_sweep {
-        let s = sweep::sweep(a.quick, a.threads)?;
-        let psteps: f64 = s
-            .cases
-            .iter()
-            .map(|c| c.particles() as f64 * c.steps() as f64)
-            .sum();
-        let loop_s: f64 = s
-            .cases
-            .iter()
-            .map(|c| c.result.diagnostics.wall_time_s)
-            .sum();
-        let np: Vec<usize> = s.cases.iter().map(|c| c.particles()).collect();
-        let nb: Vec<u64> = s.cases.iter().map(|c| c.bonds()).collect();
-        println!(
-            "\nsweep cases ({} threads, {:.1} s wall):",
-            s.threads, s.wall_s
-        );
-        let sub: Vec<Line> = s.cases.iter().map(|c| case_line(&c.label, c)).collect();
-        print(&sub);
-        println!();
-        lines.push(Line {
-            scenario: format!(
-                "MTCT sweep {} cases ({})",
-                s.cases.len(),
-                if a.quick {
-                    "coarse, 10 mm"
-                } else {
-                    "paper, 50 mm"
-                }
-            ),
-            particles: format!(
-                "{}..{}",
-                np.iter().min().unwrap_or(&0),
-                np.iter().max().unwrap_or(&0)
-            ),
-            bonds: format!(
-                "{}..{}",
-                nb.iter().min().unwrap_or(&0),
-                nb.iter().max().unwrap_or(&0)
-            ),
-            steps: s.cases.iter().map(|c| c.steps()).sum(),
-            wall_s: s.wall_s,
-            loop_s,
-            particle_steps_per_s: psteps / s.wall_s.max(1e-12),
-            threads: s.threads,
-            note: if a.quick {
-                "quick mode: not the paper sweep, no target".to_string()
-            } else {
-                format!(
-                    "target <= 60 s wall on 2 cores: {}",
-                    if s.wall_s <= 60.0 { "met" } else { "NOT met" }
-                )
-            },
-        });
+        let mut counts = vec![1];
+        if a.seeds > 1 {
+            counts.push(a.seeds);
+        }
+        for seeds in counts {
+            let s = sweep::sweep(a.quick, a.threads, seeds)?;
+            lines.push(sweep_line(&s, a.quick));
+        }
     }
     println!("\n# fraglam bench — {} — {started}", super::machine());
     print(&lines);

@@ -9,7 +9,7 @@
 //! the scatter of forces. A bond that breaks frees its pair for the contact list
 //! (`neighbours.rs::add_freed_pairs`). No allocation (the freed list keeps its capacity).
 
-use super::kinematics::{centres, pair_kin_at, Centre, RunAcc, BLOCK};
+use super::kinematics::{centres, pair_kin_at, Centre, RunAcc, Split, BLOCK};
 use super::{Bonds, World};
 use crate::engine::bond::{self, parallel_bond, soft_bond, spring, LawOut};
 
@@ -17,9 +17,9 @@ impl World {
     /// All bond forces of this step, added onto the force arrays.
     pub(super) fn bond_forces(&mut self) {
         let mut acc = RunAcc::EMPTY;
-        let broke = self.soft_bond_forces(&mut acc)
-            + self.parallel_bond_forces(&mut acc)
-            + self.flush_and_spring_forces(acc);
+        let broke = self.soft_bond_forces(&mut acc) + self.parallel_bond_forces(&mut acc);
+        acc.flush(&mut self.particles);
+        let broke = broke + self.spring_forces();
         self.broken_count += broke;
     }
 
@@ -38,11 +38,11 @@ impl World {
             soft,
             ..
         } = &mut self.bonds;
-        let (p, freed) = (&mut self.particles, &mut self.freed);
+        let (mut p, freed) = (Split::new(&mut self.particles), &mut self.freed);
         let mut cen = [Centre::default(); BLOCK];
         for b0 in soft.clone().step_by(BLOCK) {
             let b1 = (b0 + BLOCK).min(soft.end);
-            centres(p, &core[b0..b1], &mut cen);
+            centres(&p, &core[b0..b1], &mut cen);
             for (b, g) in (b0..b1).zip(&cen) {
                 let st = state[b];
                 if !bond::carries_load(st) {
@@ -50,11 +50,11 @@ impl World {
                 }
                 let c = &core[b];
                 let (i, j) = (c.i as usize, c.j as usize);
-                let k = pair_kin_at(p, i, j, g, ext[b].arm_i, dt);
+                let k = pair_kin_at(&p, i, j, g, ext[b].arm_i, dt);
                 let o = soft_bond::update(c, &mut ext[b], st, k.d - c.d0, k.dus, k.theta, &law);
                 state[b] = o.state;
                 if bond::carries_load(o.state) {
-                    acc.apply(p, i, j, &k, o.t, o.fs, o.m);
+                    acc.apply_split(&mut p, i, j, &k, o.t, o.fs, o.m);
                 } else {
                     broke += 1;
                     freed.push((c.i, c.j));
@@ -77,23 +77,23 @@ impl World {
             parallel,
             ..
         } = &mut self.bonds;
-        let (p, freed) = (&mut self.particles, &mut self.freed);
+        let (mut p, freed) = (Split::new(&mut self.particles), &mut self.freed);
         let mut cen = [Centre::default(); BLOCK];
         for b0 in parallel.clone().step_by(BLOCK) {
             let b1 = (b0 + BLOCK).min(parallel.end);
-            centres(p, &core[b0..b1], &mut cen);
+            centres(&p, &core[b0..b1], &mut cen);
             for (b, g) in (b0..b1).zip(&cen) {
                 if state[b] != bond::INTACT {
                     continue;
                 }
                 let c = &core[b];
                 let (i, j) = (c.i as usize, c.j as usize);
-                let k = pair_kin_at(p, i, j, g, ext[b].arm_i, dt);
+                let k = pair_kin_at(&p, i, j, g, ext[b].arm_i, dt);
                 let o: LawOut =
                     parallel_bond::update(c, &mut ext[b], k.d - c.d0, k.dus, k.theta, mcf);
                 state[b] = o.state;
                 if o.state == bond::INTACT {
-                    acc.apply(p, i, j, &k, o.t, o.fs, o.m);
+                    acc.apply_split(&mut p, i, j, &k, o.t, o.fs, o.m);
                 } else {
                     broke += 1;
                     freed.push((c.i, c.j));
@@ -103,13 +103,12 @@ impl World {
         broke
     }
 
-    /// Store the soft/parallel accumulator, then the central springs: no shear, no moment, no
-    /// lever arms -> the lean kernel of the benchmark: the `RunAcc` scheme on pre-cut x/y/fx/fy
-    /// slices, without the torque that springs lack.
+    /// The central springs: no shear, no moment, no lever arms -> the lean kernel of the
+    /// benchmark: the `RunAcc` scheme on pre-cut x/y/fx/fy slices, without the torque that
+    /// springs lack.
     #[inline(always)]
-    fn flush_and_spring_forces(&mut self, acc: RunAcc) -> u64 {
+    fn spring_forces(&mut self) -> u64 {
         let p = &mut self.particles;
-        acc.flush(p);
         let mut broke = 0;
         let Bonds {
             core,

@@ -36,13 +36,25 @@ pub(super) struct PairKin {
 #[inline(always)]
 pub(super) fn pair_kin(p: &Particles, i: usize, j: usize, arm_i: f64, dt: f64) -> PairKin {
     let (dx, dy, d) = centre_distance(p, i, j);
-    let g = Centre {
-        dx,
-        dy,
+    let inv_d = 1.0 / d;
+    let (nx, ny) = (dx * inv_d, dy * inv_d);
+    // contact point splits the centre distance in proportion to the radii (arm_i = Ri / (Ri +
+    // Rj), fixed per pair), so a rigid rotation of a stretched pair produces no shear
+    let li = d * arm_i;
+    let lj = d - li;
+    let (w, vx, vy) = (&p.omega, &p.vx, &p.vy);
+    let dvx = (vx[j] + w[j] * lj * ny) - (vx[i] - w[i] * li * ny);
+    let dvy = (vy[j] - w[j] * lj * nx) - (vy[i] + w[i] * li * nx);
+    let vt = -dvx * ny + dvy * nx;
+    PairKin {
+        nx,
+        ny,
         d,
-        inv_d: 1.0 / d,
-    };
-    pair_kin_at(p, i, j, &g, arm_i, dt)
+        li,
+        lj,
+        dus: vt * dt,
+        theta: p.angle[j] - p.angle[i],
+    }
 }
 
 /// Bonds per block of `centres`.
@@ -63,13 +75,11 @@ pub(super) struct Centre {
 /// A short loop of independent bonds keeps the divider busy instead. Same operations as
 /// `centre_distance` and `pair_kin`, so the same bits.
 #[inline(always)]
-pub(super) fn centres(p: &Particles, core: &[BondCore], out: &mut [Centre; BLOCK]) {
-    let n = p.len();
-    let (x, y) = (&p.x[..n], &p.y[..n]);
+pub(super) fn centres(s: &Split, core: &[BondCore], out: &mut [Centre; BLOCK]) {
     for (o, c) in out.iter_mut().zip(core) {
         let (i, j) = (c.i as usize, c.j as usize);
-        let dx = x[j] - x[i];
-        let dy = y[j] - y[i];
+        let dx = s.x[j] - s.x[i];
+        let dy = s.y[j] - s.y[i];
         let d = (dx * dx + dy * dy).sqrt().max(1e-12);
         *o = Centre {
             dx,
@@ -83,7 +93,7 @@ pub(super) fn centres(p: &Particles, core: &[BondCore], out: &mut [Centre; BLOCK
 /// `pair_kin` from a precomputed centre line.
 #[inline(always)]
 pub(super) fn pair_kin_at(
-    p: &Particles,
+    s: &Split,
     i: usize,
     j: usize,
     g: &Centre,
@@ -96,7 +106,7 @@ pub(super) fn pair_kin_at(
     // Rj), fixed per pair), so a rigid rotation of a stretched pair produces no shear
     let li = d * arm_i;
     let lj = d - li;
-    let (w, vx, vy) = (&p.omega, &p.vx, &p.vy);
+    let (w, vx, vy) = (s.w, s.vx, s.vy);
     let dvx = (vx[j] + w[j] * lj * ny) - (vx[i] - w[i] * li * ny);
     let dvy = (vy[j] - w[j] * lj * nx) - (vy[i] + w[i] * li * nx);
     let vt = -dvx * ny + dvy * nx;
@@ -107,7 +117,52 @@ pub(super) fn pair_kin_at(
         li,
         lj,
         dus: vt * dt,
-        theta: p.angle[j] - p.angle[i],
+        theta: s.th[j] - s.th[i],
+    }
+}
+
+/// The particle arrays of the bond kernels, every one cut to the same length n in one place:
+/// one index check against n then covers all of them, and the base pointers stay in registers
+/// instead of being reloaded from the particle container after every force store.
+pub(super) struct Split<'a> {
+    x: &'a [f64],
+    y: &'a [f64],
+    vx: &'a [f64],
+    vy: &'a [f64],
+    w: &'a [f64],
+    th: &'a [f64],
+    fx: &'a mut [f64],
+    fy: &'a mut [f64],
+    tq: &'a mut [f64],
+}
+
+impl<'a> Split<'a> {
+    #[inline(always)]
+    pub fn new(p: &'a mut Particles) -> Self {
+        let n = p.x.len();
+        let Particles {
+            x,
+            y,
+            vx,
+            vy,
+            omega,
+            angle,
+            fx,
+            fy,
+            torque,
+            ..
+        } = p;
+        Split {
+            x: &x[..n],
+            y: &y[..n],
+            vx: &vx[..n],
+            vy: &vy[..n],
+            w: &omega[..n],
+            th: &angle[..n],
+            fx: &mut fx[..n],
+            fy: &mut fy[..n],
+            tq: &mut torque[..n],
+        }
     }
 }
 
@@ -151,6 +206,48 @@ impl RunAcc {
             p.fy[self.i] = self.fy;
             p.torque[self.i] = self.torque;
         }
+    }
+
+    /// `flush` on split arrays.
+    #[inline(always)]
+    pub fn flush_split(&self, s: &mut Split) {
+        if self.i != usize::MAX {
+            s.fx[self.i] = self.fx;
+            s.fy[self.i] = self.fy;
+            s.tq[self.i] = self.torque;
+        }
+    }
+
+    /// `apply` on split arrays (the same operations).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn apply_split(
+        &mut self,
+        s: &mut Split,
+        i: usize,
+        j: usize,
+        k: &PairKin,
+        t: f64,
+        fs: f64,
+        m: f64,
+    ) {
+        if i != self.i {
+            self.flush_split(s);
+            *self = RunAcc {
+                i,
+                fx: s.fx[i],
+                fy: s.fy[i],
+                torque: s.tq[i],
+            };
+        }
+        let fxj = -t * k.nx - fs * k.ny;
+        let fyj = -t * k.ny + fs * k.nx;
+        s.fx[j] += fxj;
+        s.fy[j] += fyj;
+        self.fx -= fxj;
+        self.fy -= fyj;
+        s.tq[j] += -k.lj * fs - m;
+        self.torque += -k.li * fs + m;
     }
 
     /// Apply tension `t`, shear `fs` (on j along the tangent) and moment `m` to the pair, with
