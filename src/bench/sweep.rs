@@ -21,6 +21,8 @@ pub struct CaseRun {
     pub result: RunResult,
     /// Wall time of `engine::run` (set-up + loop + summary), s.
     pub wall_s: f64,
+    /// On-CPU time of the same call on its thread, s (Linux; the machine may be shared).
+    pub cpu_s: Option<f64>,
 }
 
 impl CaseRun {
@@ -37,6 +39,13 @@ impl CaseRun {
         self.result.diagnostics.steps
     }
 
+    /// Particle-steps per on-CPU second of the whole run (set-up included: the engine times
+    /// its loop on the wall clock only).
+    pub fn cpu_particle_steps_per_s(&self) -> Option<f64> {
+        self.cpu_s
+            .map(|c| self.particles() as f64 * self.steps() as f64 / c.max(1e-12))
+    }
+
     /// Particle-steps per second of the stepping loop.
     pub fn particle_steps_per_s(&self) -> f64 {
         self.particles() as f64 * self.steps() as f64
@@ -48,13 +57,14 @@ impl CaseRun {
 pub fn run_spec(label: &str, spec: Value) -> Result<CaseRun, String> {
     let plan =
         fraglam::input::parse_spec(&spec).map_err(|e| format!("{label}: spec {spec}: {e}"))?;
-    let t = Instant::now();
+    let (t, cpu0) = (Instant::now(), super::strip::thread_cpu_s());
     let result = engine::run(&plan, &mut Silent).map_err(|e| format!("{label}: {e}"))?;
     Ok(CaseRun {
         label: label.to_string(),
         spec,
         result,
         wall_s: t.elapsed().as_secs_f64(),
+        cpu_s: super::strip::thread_cpu_s().zip(cpu0).map(|(b, a)| b - a),
     })
 }
 

@@ -71,7 +71,7 @@ fn case_line(name: &str, c: &CaseRun) -> Line {
         particle_steps_per_s: c.particle_steps_per_s(),
         threads: 1,
         note: format!(
-            "E0 {:.2} MPa, plateau {}, {:?}, dt {:.2e} s, stop {}",
+            "E0 {:.2} MPa, plateau {}, {:?}, dt {:.2e} s, stop {}; on-CPU {} (set-up included)",
             c.result.metrics.initial_modulus_mpa,
             c.result
                 .metrics
@@ -80,7 +80,10 @@ fn case_line(name: &str, c: &CaseRun) -> Line {
                 .unwrap_or_else(|| "none".into()),
             c.result.metrics.failure_mode,
             d.dt_s,
-            d.stop_reason
+            d.stop_reason,
+            c.cpu_particle_steps_per_s()
+                .map(|v| format!("{:.2} M/s", v / 1e6))
+                .unwrap_or_else(|| "-".into())
         ),
     }
 }

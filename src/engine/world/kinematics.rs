@@ -275,3 +275,62 @@ impl RunAcc {
         self.torque += -k.li * fs + m;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::rng::Rng;
+    use crate::engine::world::{Kinematics, Material, NO_SHEET};
+
+    /// The blocked path (`centres`, then `pair_kin_at` on the split arrays) must give the very
+    /// bits of the one-pass `pair_kin`: the kernels rely on it for thread- and layout-independent
+    /// results.
+    #[test]
+    fn blocked_centre_lines_give_the_bits_of_pair_kin() {
+        let mut rng = Rng::new(7);
+        let mut p = Particles::default();
+        for _ in 0..50 {
+            let k = p.push(
+                rng.range(0.0, 3.0),
+                rng.range(0.0, 1.0),
+                rng.range(0.1, 0.3),
+                1.0,
+                1.0,
+                Material::Pvb,
+                Kinematics::Dynamic,
+                NO_SHEET,
+            ) as usize;
+            p.vx[k] = rng.range(-5.0, 5.0);
+            p.vy[k] = rng.range(-5.0, 5.0);
+            p.omega[k] = rng.range(-9.0, 9.0);
+            p.angle[k] = rng.range(-0.1, 0.1);
+        }
+        let core: Vec<BondCore> = (0..BLOCK + 7)
+            .map(|b| BondCore {
+                i: (b % 50) as u32,
+                j: ((b * 7 + 3) % 50) as u32,
+                d0: 0.2,
+                kn_a: 1.0,
+                brk: 0.0,
+            })
+            .filter(|c| c.i != c.j)
+            .collect();
+        let (arm, dt) = (0.37, 1e-6);
+        let expect: Vec<PairKin> = core
+            .iter()
+            .map(|c| pair_kin(&p, c.i as usize, c.j as usize, arm, dt))
+            .collect();
+        let s = Split::new(&mut p);
+        let mut cen = [Centre::default(); BLOCK];
+        for (b0, chunk) in core.chunks(BLOCK).enumerate() {
+            centres(&s, chunk, &mut cen);
+            for (k, (c, g)) in chunk.iter().zip(&cen).enumerate() {
+                let got = pair_kin_at(&s, c.i as usize, c.j as usize, g, arm, dt);
+                let e = &expect[b0 * BLOCK + k];
+                let bits =
+                    |k: &PairKin| [k.nx, k.ny, k.d, k.li, k.lj, k.dus, k.theta].map(f64::to_bits);
+                assert_eq!(bits(&got), bits(e), "bond {}", b0 * BLOCK + k);
+            }
+        }
+    }
+}
