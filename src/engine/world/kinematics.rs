@@ -6,6 +6,7 @@
 //!   relative rotation theta = angle_j - angle_i.
 
 use super::Particles;
+use crate::engine::bond::BondCore;
 
 /// Centre distance of particles i and j, mm (floored so that coincident centres give a normal).
 #[inline(always)]
@@ -56,6 +57,115 @@ pub(super) fn pair_kin(p: &Particles, i: usize, j: usize, arm_i: f64, dt: f64) -
     }
 }
 
+/// Bonds per block of `centres`.
+pub(super) const BLOCK: usize = 32;
+
+/// Centre line of a pair: separation (mm), distance d (mm) and 1 / d.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Centre {
+    dx: f64,
+    dy: f64,
+    d: f64,
+    inv_d: f64,
+}
+
+/// The centre lines of a block of bonds (at most `BLOCK`), computed ahead of their laws. The
+/// square root and the division are the longest-latency steps of a bond; in the one-pass loop
+/// every later step of the bond waits for them and too few bonds fit in flight to hide that.
+/// A short loop of independent bonds keeps the divider busy instead. Same operations as
+/// `centre_distance` and `pair_kin`, so the same bits.
+#[inline(always)]
+pub(super) fn centres(s: &Split, core: &[BondCore], out: &mut [Centre; BLOCK]) {
+    for (o, c) in out.iter_mut().zip(core) {
+        let (i, j) = (c.i as usize, c.j as usize);
+        let dx = s.x[j] - s.x[i];
+        let dy = s.y[j] - s.y[i];
+        let d = (dx * dx + dy * dy).sqrt().max(1e-12);
+        *o = Centre {
+            dx,
+            dy,
+            d,
+            inv_d: 1.0 / d,
+        };
+    }
+}
+
+/// `pair_kin` from a precomputed centre line.
+#[inline(always)]
+pub(super) fn pair_kin_at(
+    s: &Split,
+    i: usize,
+    j: usize,
+    g: &Centre,
+    arm_i: f64,
+    dt: f64,
+) -> PairKin {
+    let d = g.d;
+    let (nx, ny) = (g.dx * g.inv_d, g.dy * g.inv_d);
+    // contact point splits the centre distance in proportion to the radii (arm_i = Ri / (Ri +
+    // Rj), fixed per pair), so a rigid rotation of a stretched pair produces no shear
+    let li = d * arm_i;
+    let lj = d - li;
+    let (w, vx, vy) = (s.w, s.vx, s.vy);
+    let dvx = (vx[j] + w[j] * lj * ny) - (vx[i] - w[i] * li * ny);
+    let dvy = (vy[j] - w[j] * lj * nx) - (vy[i] + w[i] * li * nx);
+    let vt = -dvx * ny + dvy * nx;
+    PairKin {
+        nx,
+        ny,
+        d,
+        li,
+        lj,
+        dus: vt * dt,
+        theta: s.th[j] - s.th[i],
+    }
+}
+
+/// The particle arrays of the bond kernels, every one cut to the same length n in one place:
+/// one index check against n then covers all of them, and the base pointers stay in registers
+/// instead of being reloaded from the particle container after every force store.
+pub(super) struct Split<'a> {
+    x: &'a [f64],
+    y: &'a [f64],
+    vx: &'a [f64],
+    vy: &'a [f64],
+    w: &'a [f64],
+    th: &'a [f64],
+    fx: &'a mut [f64],
+    fy: &'a mut [f64],
+    tq: &'a mut [f64],
+}
+
+impl<'a> Split<'a> {
+    #[inline(always)]
+    pub fn new(p: &'a mut Particles) -> Self {
+        let n = p.x.len();
+        let Particles {
+            x,
+            y,
+            vx,
+            vy,
+            omega,
+            angle,
+            fx,
+            fy,
+            torque,
+            ..
+        } = p;
+        Split {
+            x: &x[..n],
+            y: &y[..n],
+            vx: &vx[..n],
+            vy: &vy[..n],
+            w: &omega[..n],
+            th: &angle[..n],
+            fx: &mut fx[..n],
+            fy: &mut fy[..n],
+            tq: &mut torque[..n],
+        }
+    }
+}
+
 /// Force and torque on particle `i` of the current run of bonds, held in registers and stored
 /// once per run. Bonds are sorted by i, so consecutive bonds share i; accumulating `fx[i] +=`
 /// through memory would chain every bond of the run on store-to-load latency. Same additions in
@@ -98,6 +208,48 @@ impl RunAcc {
         }
     }
 
+    /// `flush` on split arrays.
+    #[inline(always)]
+    pub fn flush_split(&self, s: &mut Split) {
+        if self.i != usize::MAX {
+            s.fx[self.i] = self.fx;
+            s.fy[self.i] = self.fy;
+            s.tq[self.i] = self.torque;
+        }
+    }
+
+    /// `apply` on split arrays (the same operations).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn apply_split(
+        &mut self,
+        s: &mut Split,
+        i: usize,
+        j: usize,
+        k: &PairKin,
+        t: f64,
+        fs: f64,
+        m: f64,
+    ) {
+        if i != self.i {
+            self.flush_split(s);
+            *self = RunAcc {
+                i,
+                fx: s.fx[i],
+                fy: s.fy[i],
+                torque: s.tq[i],
+            };
+        }
+        let fxj = -t * k.nx - fs * k.ny;
+        let fyj = -t * k.ny + fs * k.nx;
+        s.fx[j] += fxj;
+        s.fy[j] += fyj;
+        self.fx -= fxj;
+        self.fy -= fyj;
+        s.tq[j] += -k.lj * fs - m;
+        self.torque += -k.li * fs + m;
+    }
+
     /// Apply tension `t`, shear `fs` (on j along the tangent) and moment `m` to the pair, with
     /// particle i in the accumulator.
     #[inline(always)]
@@ -121,5 +273,64 @@ impl RunAcc {
         self.fy -= fyj;
         p.torque[j] += -k.lj * fs - m;
         self.torque += -k.li * fs + m;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::rng::Rng;
+    use crate::engine::world::{Kinematics, Material, NO_SHEET};
+
+    /// The blocked path (`centres`, then `pair_kin_at` on the split arrays) must give the very
+    /// bits of the one-pass `pair_kin`: the kernels rely on it for thread- and layout-independent
+    /// results.
+    #[test]
+    fn blocked_centre_lines_give_the_bits_of_pair_kin() {
+        let mut rng = Rng::new(7);
+        let mut p = Particles::default();
+        for _ in 0..50 {
+            let k = p.push(
+                rng.range(0.0, 3.0),
+                rng.range(0.0, 1.0),
+                rng.range(0.1, 0.3),
+                1.0,
+                1.0,
+                Material::Pvb,
+                Kinematics::Dynamic,
+                NO_SHEET,
+            ) as usize;
+            p.vx[k] = rng.range(-5.0, 5.0);
+            p.vy[k] = rng.range(-5.0, 5.0);
+            p.omega[k] = rng.range(-9.0, 9.0);
+            p.angle[k] = rng.range(-0.1, 0.1);
+        }
+        let core: Vec<BondCore> = (0..BLOCK + 7)
+            .map(|b| BondCore {
+                i: (b % 50) as u32,
+                j: ((b * 7 + 3) % 50) as u32,
+                d0: 0.2,
+                kn_a: 1.0,
+                brk: 0.0,
+            })
+            .filter(|c| c.i != c.j)
+            .collect();
+        let (arm, dt) = (0.37, 1e-6);
+        let expect: Vec<PairKin> = core
+            .iter()
+            .map(|c| pair_kin(&p, c.i as usize, c.j as usize, arm, dt))
+            .collect();
+        let s = Split::new(&mut p);
+        let mut cen = [Centre::default(); BLOCK];
+        for (b0, chunk) in core.chunks(BLOCK).enumerate() {
+            centres(&s, chunk, &mut cen);
+            for (k, (c, g)) in chunk.iter().zip(&cen).enumerate() {
+                let got = pair_kin_at(&s, c.i as usize, c.j as usize, g, arm, dt);
+                let e = &expect[b0 * BLOCK + k];
+                let bits =
+                    |k: &PairKin| [k.nx, k.ny, k.d, k.li, k.lj, k.dus, k.theta].map(f64::to_bits);
+                assert_eq!(bits(&got), bits(e), "bond {}", b0 * BLOCK + k);
+            }
+        }
     }
 }
