@@ -185,7 +185,7 @@ fn run_case(label: &str, truth: &Value, seed0: u64) -> Diagnosis {
     let d = diagnose(&[], &ms, &options(), &simulate, &|_, _| {}).unwrap();
     let show = |c: &CandidateResult| {
         format!(
-            "{} {:.3}{} p={:.1e} dBIC={:.1} gof={:.2}",
+            "{} {:.3}{} p={:.1e} p_null={:.1e} lambda={:.1} dchi2={:.1} dBIC={:.1} vs_alt={:+.1} gof={:.2}",
             c.effect,
             c.fitted.first().map(|f| f.value).unwrap_or(f64::NAN),
             c.fitted
@@ -199,16 +199,22 @@ fn run_case(label: &str, truth: &Value, seed0: u64) -> Diagnosis {
                 ))
                 .unwrap_or_default(),
             c.p_value,
+            c.p_null,
+            c.null_scale,
+            -c.delta_chi2,
             c.delta_bic,
+            c.delta_bic_vs_best_alternative,
             c.gof_p
         )
     };
     eprintln!(
-        "== {label}: {:?} best {:?} ({:?}) equals {:?}; baseline reduced chi2 {:.2} n_eff {:.1} gof p {:.2}; {} runs + {} probes in {:.0} s\n   effects: {}\n   inputs: {}\n   {}",
+        "== {label}: {:?} best {:?} ({:?}) equals {:?}; baseline chi2 {:.1} (controls {:?}) reduced {:.2} n_eff {:.1} gof p {:.2}; {} runs + {} probes in {:.0} s\n   effects: {}\n   inputs: {}\n   {}",
         d.verdict_kind,
         d.best,
         d.best_class,
         d.equals,
+        d.baseline_chi2,
+        d.null_baseline_chi2.iter().map(|c| c.round()).collect::<Vec<_>>(),
         d.baseline_reduced_chi2,
         d.baseline_n_eff,
         d.baseline_gof_p,
@@ -227,10 +233,8 @@ fn names(d: &Diagnosis, name: &str) -> bool {
     d.best.as_deref() == Some(name) || d.equals.iter().any(|e| e == name)
 }
 
-/// Fails today on the two controls (false alarms, see the README "Validation loop" shortfall),
-/// so it is ignored in CI until the decision rule is calibrated; run it with `--ignored`.
+/// The whole loop on other specimens; every case's outcome is printed (the README table).
 #[test]
-#[ignore = "false-alarm goal not met yet: coarse controls get a stiffness-like candidate (README, Validation loop)"]
 fn validation_loop_on_other_specimens() {
     let t0 = Instant::now();
     let mut fails: Vec<String> = vec![];
@@ -249,6 +253,21 @@ fn validation_loop_on_other_specimens() {
     let hidden = [
         ("edge_debond 3 mm", "edge_debond", "length_mm", 3.0, 1021),
         ("adhesion_loss 0.3", "adhesion_loss", "factor", 0.3, 1031),
+        (
+            "crack_band_softening 0.4",
+            "crack_band_softening",
+            "factor",
+            0.4,
+            1081,
+        ),
+        // near the detection limit: an improvement a few times the controls' largest
+        (
+            "adhesion_loss 0.65 (near the limit)",
+            "adhesion_loss",
+            "factor",
+            0.65,
+            1041,
+        ),
     ];
     for (label, effect, param, value, seed) in hidden {
         let d = run_case(
@@ -267,20 +286,10 @@ fn validation_loop_on_other_specimens() {
             check(ok, format!("{label}: fitted {f:?}"));
         }
     }
-    // near the detection limit: found, or honestly "no effect needed" - never a wrong answer
+    // a confusable pair: a calibration 3 degC off scales the PVB as a stiffer batch would
     let d = run_case(
-        "edge_debond 0.5 mm (near the limit)",
-        &json!({"effects": [{"name": "edge_debond", "length_mm": 0.5}]}),
-        1041,
-    );
-    check(
-        d.verdict_kind == VerdictKind::NoEffectNeeded || names(&d, "edge_debond"),
-        format!("near the limit: {}", d.verdict),
-    );
-    // a confusable pair: the answer says so and names a discriminating measurement
-    let d = run_case(
-        "temperature reference 30 degC (confusable)",
-        &json!({"effects": [{"name": "temperature", "reference_c": 30.0}]}),
+        "temperature reference 23 degC (confusable)",
+        &json!({"effects": [{"name": "temperature", "reference_c": 23.0}]}),
         1051,
     );
     check(
@@ -306,7 +315,7 @@ fn validation_loop_on_other_specimens() {
         1071,
     );
     check(
-        d.verdict_kind != VerdictKind::Explains,
+        d.verdict_kind != VerdictKind::Explains && d.verdict_kind != VerdictKind::NoEffectNeeded,
         format!("outside: {}", d.verdict),
     );
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
@@ -314,21 +323,43 @@ fn validation_loop_on_other_specimens() {
 }
 
 /// False-alarm rate of the decision rule: `CONTROLS` control studies (baseline physics on other
-/// specimens, estimated uncertainty) must rarely get a significant effect. Ignored in CI (about
-/// 20 diagnoses); run with `cargo test --release --test validation -- --ignored`.
+/// specimens, seeds 2001, 2011, ..., estimated uncertainty) must get "no effect needed" in all but
+/// at most 1 in 20. Ignored in CI (20 diagnoses, about 30 min on a loaded 2-core box); run with
+/// `cargo test --release --test validation -- --ignored false_alarm_rate_on_controls --nocapture`.
 #[test]
 #[ignore]
 fn false_alarm_rate_on_controls() {
     const CONTROLS: u64 = 20;
-    let mut alarms = 0;
+    let mut alarms = vec![];
+    let mut closest = vec![];
     for k in 0..CONTROLS {
         let d = run_case(&format!("control {k}"), &json!({}), 2001 + 10 * k);
+        let p = d
+            .candidates
+            .iter()
+            .chain(&d.inputs)
+            .filter(|c| c.p_value.is_finite())
+            .map(|c| c.p_value)
+            .fold(1.0, f64::min);
+        closest.push(p);
         if d.verdict_kind != VerdictKind::NoEffectNeeded {
-            alarms += 1;
+            alarms.push(format!("control {k}: {}", d.verdict));
         }
     }
-    eprintln!("false alarms: {alarms} of {CONTROLS}");
-    assert!(alarms * 20 <= 2 * CONTROLS, "{alarms} of {CONTROLS}");
+    eprintln!(
+        "false alarms: {} of {CONTROLS}; smallest candidate p per control: {:?}",
+        alarms.len(),
+        closest
+            .iter()
+            .map(|p| format!("{p:.1e}"))
+            .collect::<Vec<_>>()
+    );
+    assert!(
+        alarms.len() as u64 * 20 <= CONTROLS,
+        "{} of {CONTROLS}:\n{}",
+        alarms.len(),
+        alarms.join("\n")
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -459,4 +490,107 @@ fn tutorial_effect_is_the_shipped_file_and_softens_the_laminate() {
     // factor 1 is the baseline exactly
     let same = run(json!([{"name": "crack_band_softening", "factor": 1.0}]));
     assert_eq!(same.curve.force_n, base.curve.force_n);
+}
+
+/// A study stores its ensemble (seeds per prediction, first seed); its comparisons and diagnoses
+/// use it unless the request names its own; 0 or over the maximum is a 422 naming the field, and
+/// nothing stored is lost. No workers run: the queued jobs are only read back.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn study_ensemble_is_checked_stored_and_used() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = AppState::open(&dir.path().join("e.db"), ServiceOptions::default()).unwrap();
+    let a = App {
+        _dir: dir,
+        state: state.clone(),
+        router: app(state),
+    };
+    let (s, m) = post(&a, "/api/measurements", json!({"name": "m", "conditions": {"test": "mtct", "n50": 20, "displacement_mm": 2, "resolution": "coarse"},
+        "columns": {"displacement_mm": [0.5, 1.0, 1.5, 2.0], "force_n": [10, 20, 30, 40]}, "uncertainty": 1.0})).await;
+    assert_eq!(s, StatusCode::CREATED, "{m}");
+    let (s, model) = post(&a, "/api/models", json!({"name": "base", "effects": []})).await;
+    assert_eq!(s, StatusCode::CREATED, "{model}");
+    let (mid, model_id) = (m["id"].clone(), model["id"].clone());
+    for (bad, field) in [(json!(0), "seeds"), (json!(17), "seeds")] {
+        let (s, v) = post(
+            &a,
+            "/api/studies",
+            json!({"name": "s", "measurements": [mid], "seeds": bad}),
+        )
+        .await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+        assert_eq!(v["error"]["field"], field, "{v}");
+    }
+    let (_, list) = call(&a, "GET", "/api/studies", None).await;
+    assert_eq!(list["studies"].as_array().unwrap().len(), 0, "{list}");
+    let (s, st) = post(&a, "/api/studies", json!({"name": "s", "measurements": [mid], "models": [model_id], "seeds": 5, "first_seed": 7})).await;
+    assert_eq!(s, StatusCode::CREATED, "{st}");
+    let sid = st["id"].as_i64().unwrap();
+    let cid = st["comparisons"][0].as_i64().unwrap();
+    let (_, job) = call(&a, "GET", &format!("/api/comparisons/{cid}"), None).await;
+    assert_eq!(
+        job["request"]["ensemble"],
+        json!({"seeds": 5, "first_seed": 7}),
+        "{job}"
+    );
+    // a diagnosis request with a bad ensemble is refused and leaves the study as it was
+    for bad in [json!(0), json!(17)] {
+        let (s, v) = post(
+            &a,
+            "/api/diagnoses",
+            json!({"study_id": sid, "model_id": model_id, "seeds": bad}),
+        )
+        .await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+        assert_eq!(v["error"]["field"], "seeds", "{v}");
+    }
+    let (s, v) = post(
+        &a,
+        "/api/diagnoses",
+        json!({"study_id": sid, "model_id": model_id, "null_seeds": 1}),
+    )
+    .await;
+    assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert_eq!(v["error"]["field"], "null_seeds", "{v}");
+    let (_, study) = call(&a, "GET", &format!("/api/studies/{sid}"), None).await;
+    assert_eq!(study["diagnoses"].as_array().unwrap().len(), 0, "{study}");
+    assert_eq!(
+        (study["seeds"].as_u64(), study["first_seed"].as_u64()),
+        (Some(5), Some(7))
+    );
+    // the diagnosis takes the study's ensemble; the study keeps it after recording the job
+    let (s, v) = post(
+        &a,
+        "/api/diagnoses",
+        json!({"study_id": sid, "model_id": model_id, "inputs": [], "candidates": ["edge_debond"]}),
+    )
+    .await;
+    assert_eq!(s, StatusCode::ACCEPTED, "{v}");
+    let (_, job) = call(&a, "GET", &format!("/api/diagnoses/{}", v["id"]), None).await;
+    assert_eq!(job["request"]["options"]["seeds"], 5, "{job}");
+    assert_eq!(job["request"]["options"]["first_seed"], 7, "{job}");
+    let (_, study) = call(&a, "GET", &format!("/api/studies/{sid}"), None).await;
+    assert_eq!(study["diagnoses"].as_array().unwrap().len(), 1, "{study}");
+    assert_eq!(study["seeds"], 5, "{study}");
+    // a comparison request may name its own ensemble; a bad one is a 422
+    let (s, v) = post(
+        &a,
+        "/api/comparisons",
+        json!({"model_id": model_id, "study_id": sid, "seeds": 0}),
+    )
+    .await;
+    assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert_eq!(v["error"]["field"], "seeds", "{v}");
+    let (s, v) = post(
+        &a,
+        "/api/comparisons",
+        json!({"model_id": model_id, "study_id": sid, "seeds": 2}),
+    )
+    .await;
+    assert_eq!(s, StatusCode::ACCEPTED, "{v}");
+    let (_, job) = call(&a, "GET", &format!("/api/comparisons/{}", v["id"]), None).await;
+    assert_eq!(
+        job["request"]["ensemble"],
+        json!({"seeds": 2, "first_seed": 7}),
+        "{job}"
+    );
 }

@@ -10,18 +10,27 @@
 //! scattering more). Each measurement's n_eff comes from the lag-1 autocorrelation of the
 //! candidate's normalised residuals (`stats.rs`).
 //!
-//! Test of one candidate with k fitted parameters: two nested-model tests, both must pass.
-//! (1) Likelihood ratio with the combined uncertainty (measurement and model spread, the spread at
-//! its upper confidence limit, `ensemble.rs`): LR = (chi^2_0 - chi^2_1) n_eff / n against
-//! chi-square(k) (chi^2 over n correlated points is worth n_eff / n of its value). This is the
-//! test that knows a specimen differs from the model mean by the packing scatter.
+//! Test of one candidate with k fitted parameters: two tests, both must pass (the reported p is
+//! the larger).
+//! (1) Null-calibrated (`null.rs`): control pseudo-measurements - the baseline on packing seeds
+//! outside the model ensemble plus the measurement's noise - give the improvement this candidate
+//! finds on specimens that lack nothing; its mean per parameter is the candidate's null scale
+//! lambda, and the observed improvement is tested as T = (chi^2_0 - chi^2_1) / (k lambda)
+//! against F(k, k J), J controls. This is the test that knows a specimen differs from the model
+//! mean by the packing scatter, and by how much *this* candidate can absorb of it (a
+//! stiffness-like candidate absorbs more). Without controls (none could be run) the
+//! likelihood-ratio test with the combined uncertainty stands in: (chi^2_0 - chi^2_1) n_eff / n
+//! against chi-square(k).
 //! (2) F-type, not trusting the absolute level: F = (chi^2_0 - chi^2_1)(n_eff - k) / (k chi^2_1)
-//! against F(k, n_eff - k) (the n_eff / n factor cancels). The reported p is the larger of the two.
+//! against F(k, n_eff - k).
 //! A candidate is significant when p < alpha / m (Bonferroni over the m candidates tried: choosing
 //! the best of m is a look-elsewhere effect), alpha = 0.05 by default, so a control study
-//! (baseline physics on another specimen) should get a false alarm at most about 1 in 20 when the
-//! uncertainty is right. The rate measured on coarse controls is in the README. Ranking uses the effective dBIC
-//! = (chi^2_1 - chi^2_0) n_eff / n + k ln n_eff (Schwarz 1978 with n_eff independent points).
+//! (baseline physics on another specimen) should get a false alarm at most about 1 in 20. The
+//! rate measured on coarse controls is in the README. Ranking uses the effective dBIC
+//! = (chi^2_1 - chi^2_0) n_eff / n + k ln n_eff (Schwarz 1978 with n_eff independent points);
+//! each tested candidate also gets its dBIC against the best other one
+//! (`significant_vs_best_alternative` when it is significant and ahead by more than the tie
+//! margin of `verdict.rs`).
 //! Goodness of fit: chi^2 n_eff / n against chi-square(n_eff - k).
 //! Share of the misfit explained: (chi^2_0 - chi^2_1) / (chi^2_0 - n), clipped to [0, 1].
 //! Parameter intervals: profile likelihood (`intervals.rs`).
@@ -49,6 +58,7 @@ use super::ensemble::{self, ModelStats, MAX_SEEDS};
 use super::inputs::{self, InputInfo, INPUTS};
 use super::intervals::{self, Interval};
 use super::measurement::{MeasuredKind, Measurement};
+use super::null;
 use super::stats;
 use super::verdict::{self, VerdictKind};
 use crate::engine::effects::{registry, EffectInfo};
@@ -97,6 +107,9 @@ pub struct DiagnoseOptions {
     pub false_alarm: Option<f64>,
     /// Propose a discriminating measurement when candidates tie (default true).
     pub discriminate: Option<bool>,
+    /// Control pseudo-measurements (baseline on other seeds) that calibrate the null
+    /// distribution of the improvement (`null.rs`; default 8, 2..=32).
+    pub null_seeds: Option<usize>,
 }
 
 impl DiagnoseOptions {
@@ -192,6 +205,14 @@ impl DiagnoseOptions {
                 );
             }
         }
+        if let Some(j) = self.null_seeds {
+            if !(2..=null::MAX_NULL_SEEDS).contains(&j) {
+                return bad(
+                    "null_seeds".into(),
+                    format!("must be between 2 and {}, got {j}", null::MAX_NULL_SEEDS),
+                );
+            }
+        }
         if let Some(g) = self.grid_points {
             if !(3..=50).contains(&g) {
                 return bad(
@@ -275,11 +296,35 @@ pub struct CandidateResult {
     /// m: candidates tried (the Bonferroni count).
     #[serde(default)]
     pub tests: usize,
+    /// p of the improvement against its null distribution from control pseudo-measurements
+    /// (`null.rs`); NaN when the candidate was not refined.
+    #[serde(default = "nan")]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    pub p_null: f64,
+    /// lambda: the mean improvement per parameter this candidate finds on control
+    /// pseudo-measurements (1 for white noise alone; more when it absorbs the packing scatter).
+    #[serde(default = "nan")]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    pub null_scale: f64,
+    /// Control pseudo-measurements behind `null_scale`.
+    #[serde(default)]
+    pub null_samples: usize,
     /// Goodness of fit of the candidate's residual (p of chi^2 n_eff / n on n_eff - k dof).
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     pub gof_p: f64,
     pub significant: bool,
+    /// The best other tested candidate (effect or input, lowest effective dBIC), if any.
+    #[serde(default)]
+    pub best_alternative: Option<String>,
+    /// This candidate's effective dBIC minus the best alternative's (negative: this one is better).
+    #[serde(default = "nan")]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    pub delta_bic_vs_best_alternative: f64,
+    /// Significant, and better than the best alternative by more than the tie margin
+    /// (`verdict::EQUAL_DELTA_BIC`): the data prefer it to every other candidate.
+    #[serde(default)]
+    pub significant_vs_best_alternative: bool,
     /// Whether stage 2 refined it (else the value is the best screening point).
     pub refined: bool,
     /// False when every trial gave the same misfit: the measurements do not see this effect.
@@ -322,6 +367,13 @@ pub struct Diagnosis {
     pub n: usize,
     #[serde(default)]
     pub seeds: Vec<u64>,
+    /// Packing seeds of the control pseudo-measurements that calibrate the null (`null.rs`).
+    #[serde(default)]
+    pub null_seeds: Vec<u64>,
+    /// chi^2 of each control pseudo-measurement against the baseline ensemble (where the
+    /// baseline's own chi^2 sits among specimens without a missing effect).
+    #[serde(default)]
+    pub null_baseline_chi2: Vec<f64>,
     #[serde(default)]
     pub step_budget: u64,
     /// Effects, ranked.
@@ -349,6 +401,10 @@ pub struct Diagnosis {
     pub simulations: usize,
     #[serde(default)]
     pub probes: usize,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 fn default_kind() -> VerdictKind {
@@ -925,7 +981,13 @@ struct Base {
 }
 
 /// Tests, interval and words of one candidate (see the module header for the formulas).
-fn result_of(c: &Cand, base: &Base, alpha: f64, tests: usize) -> CandidateResult {
+fn result_of(
+    c: &Cand,
+    base: &Base,
+    alpha: f64,
+    tests: usize,
+    nf: Option<NullFit>,
+) -> CandidateResult {
     let k = c.axes.len().max(1);
     let scale = c.nominal.unwrap_or(1.0);
     let values = c.current();
@@ -936,7 +998,7 @@ fn result_of(c: &Cand, base: &Base, alpha: f64, tests: usize) -> CandidateResult
     };
     let d = chi2 - base.chi2;
     let p_threshold = alpha / tests.max(1) as f64;
-    let sig = significance(chi2, ne, k, cmp.is_some(), sens, base, p_threshold);
+    let sig = significance(chi2, ne, k, cmp.is_some(), sens, base, p_threshold, nf);
     let delta = intervals::threshold(base.n, ne, chi2, k);
     let fitted = fitted_params(c, &values, scale, ne, delta);
     let (class, description, literature, enable) = subject_entry(c, &values, scale);
@@ -962,8 +1024,14 @@ fn result_of(c: &Cand, base: &Base, alpha: f64, tests: usize) -> CandidateResult
         p_value: sig.p,
         p_threshold: sig.p_threshold,
         tests,
+        p_null: sig.p_null,
+        null_scale: nf.map_or(f64::NAN, |n| n.lambda),
+        null_samples: nf.map_or(0, |n| n.samples),
         gof_p: sig.gof_p,
         significant: sig.significant,
+        best_alternative: None,
+        delta_bic_vs_best_alternative: f64::NAN,
+        significant_vs_best_alternative: false,
         refined: c.refined,
         sensitive: sens,
         screened_chi2: c.screen_best.1,
@@ -982,6 +1050,7 @@ fn result_of(c: &Cand, base: &Base, alpha: f64, tests: usize) -> CandidateResult
 struct Significance {
     f_stat: f64,
     p: f64,
+    p_null: f64,
     p_threshold: f64,
     significant: bool,
     dbic: f64,
@@ -989,8 +1058,11 @@ struct Significance {
     share: f64,
 }
 
-/// F and likelihood-ratio tests (against the Bonferroni `p_threshold`), effective dBIC, goodness
-/// of fit and share of the misfit beyond noise of a candidate with `k` parameters and best `chi2`.
+/// Tests of a candidate with `k` parameters and best `chi2` against the Bonferroni
+/// `p_threshold`: with a null fit (`nf`, the usual case), the larger p of the null-calibrated test
+/// (`null.rs`) and the F test; without one, the larger of the likelihood-ratio and F tests. Also
+/// the effective dBIC, goodness of fit and share of the misfit beyond noise.
+#[allow(clippy::too_many_arguments)]
 fn significance(
     chi2: f64,
     ne: f64,
@@ -999,13 +1071,20 @@ fn significance(
     sens: bool,
     base: &Base,
     p_threshold: f64,
+    nf: Option<NullFit>,
 ) -> Significance {
     let d = chi2 - base.chi2;
     let dof2 = (ne - k as f64).max(1.0);
+    let p_null = nf.map_or(f64::NAN, |n| null::p_value(-d, k, n.lambda, n.samples));
     let (f_stat, p) = if fitted && d < 0.0 && chi2 > 0.0 {
         let f = -d * dof2 / (k as f64 * chi2);
-        let p_lr = 1.0 - stats::chi2_cdf(-d * ne / base.n, k as f64);
-        (f, stats::f_sf(f, k as f64, dof2).max(p_lr))
+        let p_f = stats::f_sf(f, k as f64, dof2);
+        let other = if p_null.is_finite() {
+            p_null
+        } else {
+            1.0 - stats::chi2_cdf(-d * ne / base.n, k as f64)
+        };
+        (f, p_f.max(other))
     } else if fitted {
         (0.0, 1.0)
     } else {
@@ -1031,6 +1110,7 @@ fn significance(
     Significance {
         f_stat,
         p,
+        p_null,
         p_threshold,
         significant,
         dbic,
@@ -1219,8 +1299,15 @@ pub fn diagnose(
         budget: None,
         progress,
     };
-    let est =
-        rows * (nseeds + cands.len() * grid_n * screen.len() + 2 * top * (grid_n + iters) * nseeds);
+    let null_n = opts.null_seeds.unwrap_or(null::DEFAULT_NULL_SEEDS);
+    let null_seeds: Vec<u64> = (0..null_n as u64)
+        .map(|j| first.wrapping_add(null::NULL_SEED_OFFSET + j))
+        .collect();
+    let est = rows
+        * (nseeds
+            + null_n
+            + cands.len() * grid_n * screen.len()
+            + 2 * top * (grid_n + iters) * nseeds);
     ev.total.store(est, Ordering::Relaxed);
     // baseline: full ensemble, its spread the fixed model uncertainty of every trial
     let base_trial = Trial {
@@ -1244,6 +1331,7 @@ pub fn diagnose(
     };
     let ne0 = base_cmp.n_eff;
     let base_gof_p = 1.0 - stats::chi2_cdf(base.chi2 * ne0 / base.n, ne0.max(1.0));
+    let ctl = controls(&ev, &base_trial, ms, &null_seeds, &base_stats, &weights)?;
     let base_screen = ev
         .stats(std::slice::from_ref(&base_trial), ms, &screen, false)
         .remove(0)
@@ -1292,10 +1380,16 @@ pub fn diagnose(
         .filter(|(k, _)| chosen.contains(k))
         .for_each(|(_, c)| refine(c, &ev, &rf));
     let tests = cands.len();
-    let (mut effects, mut ins): (Vec<CandidateResult>, Vec<CandidateResult>) = cands
+    let mut results: Vec<CandidateResult> = cands
         .iter()
-        .map(|c| result_of(c, &base, alpha, tests))
-        .partition(|r| r.class == "effect");
+        .map(|c| {
+            let nf = c.refined.then(|| null_fit(c, &ev, &rf, &ctl, &base_stats));
+            result_of(c, &base, alpha, tests, nf)
+        })
+        .collect();
+    best_alternatives(&mut results);
+    let (mut effects, mut ins): (Vec<CandidateResult>, Vec<CandidateResult>) =
+        results.into_iter().partition(|r| r.class == "effect");
     rank(&mut effects);
     rank(&mut ins);
     let all: Vec<&CandidateResult> = effects.iter().chain(&ins).collect();
@@ -1347,6 +1441,8 @@ pub fn diagnose(
         noise_level,
         n: base_cmp.n,
         seeds,
+        null_seeds,
+        null_baseline_chi2: ctl.iter().map(|c| c.chi2_0).collect(),
         step_budget: budget,
         candidates: effects,
         inputs: ins,
@@ -1361,6 +1457,158 @@ pub fn diagnose(
         simulations: ev.done.load(Ordering::Relaxed),
         probes: ev.probes.load(Ordering::Relaxed),
     })
+}
+
+/// One control pseudo-measurement: the baseline on a packing seed outside the model ensemble
+/// plus noise of the measurement's uncertainty (`null.rs`), with its chi^2 against the baseline.
+struct Control {
+    /// Values per measurement on the measured points.
+    y: Vec<Vec<f64>>,
+    chi2_0: f64,
+}
+
+/// The null scale of one candidate: lambda from `samples` control improvements.
+#[derive(Clone, Copy)]
+struct NullFit {
+    lambda: f64,
+    samples: usize,
+}
+
+/// Run the baseline on the control seeds and make the control pseudo-measurements.
+fn controls(
+    ev: &Evaluator,
+    base: &Trial,
+    ms: &[Measurement],
+    seeds: &[u64],
+    base_stats: &[ModelStats],
+    weights: &[Vec<f64>],
+) -> Result<Vec<Control>, String> {
+    let members: Vec<Result<Vec<ModelStats>, String>> = seeds
+        .par_iter()
+        .map(|&s| {
+            ev.stats(std::slice::from_ref(base), ms, &[s], false)
+                .remove(0)
+        })
+        .collect();
+    members
+        .into_iter()
+        .zip(seeds)
+        .map(|(st, &seed)| {
+            let st = st.map_err(|e| format!("control seed {seed}: {e}"))?;
+            let mut rng = null::Normal::new(seed.wrapping_mul(0x2545_F491_4F6C_DD1D));
+            let y: Vec<Vec<f64>> = ms
+                .iter()
+                .zip(&st)
+                .map(|(m, s)| null::with_noise(&s.mean, &m.sd, &mut rng))
+                .collect();
+            let chi2_0 = control_chi2(&y, ms, base_stats, weights);
+            Ok(Control { y, chi2_0 })
+        })
+        .collect()
+}
+
+/// chi^2 of a control's values against model statistics, on the diagnosis's fixed weights.
+fn control_chi2(
+    y: &[Vec<f64>],
+    ms: &[Measurement],
+    st: &[ModelStats],
+    weights: &[Vec<f64>],
+) -> f64 {
+    y.iter()
+        .zip(ms)
+        .zip(st.iter().zip(weights))
+        .map(|((y, m), (s, w))| null::chi2(y, &s.mean, &m.sd, w))
+        .sum()
+}
+
+/// The null scale of a refined candidate: its best improvement on every control, along the
+/// response directions of the full-ensemble trials of its search (memoised: no new runs), see
+/// `null.rs`.
+fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[ModelStats]) -> NullFit {
+    let ts: Vec<Trial> = c.full.iter().map(|(v, _)| c.trial(r.model, v)).collect();
+    let st: Vec<Vec<ModelStats>> = ev
+        .stats(&ts, r.ms, r.seeds, false)
+        .into_iter()
+        .filter_map(Result::ok)
+        .collect();
+    // per measurement: inverse combined variances
+    let w: Vec<Vec<f64>> =
+        r.ms.iter()
+            .zip(r.weights)
+            .map(|(m, wm)| {
+                m.sd.iter()
+                    .zip(wm)
+                    .map(|(u, s)| 1.0 / (u * u + s * s).max(1e-300))
+                    .collect()
+            })
+            .collect();
+    let flat = |v: &[Vec<f64>]| v.concat();
+    let wf = flat(&w);
+    let mu0: Vec<Vec<f64>> = base.iter().map(|s| s.mean.clone()).collect();
+    let dirs: Vec<Vec<f64>> = st
+        .iter()
+        .map(|s| {
+            s.iter()
+                .zip(&mu0)
+                .flat_map(|(s, m0)| {
+                    s.mean
+                        .iter()
+                        .zip(m0)
+                        .map(|(a, b)| a - b)
+                        .collect::<Vec<_>>()
+                })
+                .collect()
+        })
+        .collect();
+    let deltas: Vec<f64> = ctl
+        .iter()
+        .map(|k| {
+            let resid: Vec<f64> =
+                k.y.iter()
+                    .zip(&mu0)
+                    .flat_map(|(y, m0)| y.iter().zip(m0).map(|(a, b)| a - b).collect::<Vec<_>>())
+                    .collect();
+            let along = dirs
+                .iter()
+                .map(|g| null::projected_gain(&resid, g, &wf))
+                .fold(0.0, f64::max);
+            let trial_min = st
+                .iter()
+                .map(|s| control_chi2(&k.y, r.ms, s, r.weights))
+                .fold(f64::INFINITY, f64::min);
+            along.max(k.chi2_0 - trial_min).min(k.chi2_0)
+        })
+        .collect();
+    NullFit {
+        lambda: null::scale(&deltas, c.axes.len()),
+        samples: deltas.iter().filter(|d| d.is_finite()).count(),
+    }
+}
+
+/// For every tested candidate (effects and inputs together): the best other one by effective
+/// dBIC, the dBIC difference to it, and whether it is significant against it.
+fn best_alternatives(v: &mut [CandidateResult]) {
+    let tested: Vec<(usize, f64)> = v
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.refined && c.sensitive && c.delta_bic.is_finite())
+        .map(|(k, c)| (k, c.delta_bic))
+        .collect();
+    for &(k, b) in &tested {
+        let other = tested
+            .iter()
+            .filter(|o| o.0 != k)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let (name, diff) = match other {
+            Some(&(o, ob)) => (Some(v[o].effect.clone()), b - ob),
+            None => (None, f64::NAN),
+        };
+        let c = &mut v[k];
+        c.best_alternative = name;
+        c.delta_bic_vs_best_alternative = diff;
+        c.significant_vs_best_alternative =
+            c.significant && (diff.is_nan() || diff < -verdict::EQUAL_DELTA_BIC);
+    }
 }
 
 /// Simulate two fitted alternatives under other conditions and name the most telling one.

@@ -17,6 +17,7 @@ pub mod intervals;
 pub mod measurement;
 pub use crate::engine::metrics;
 pub mod modulus;
+pub mod null;
 pub mod shear_lag;
 pub mod stats;
 pub mod verdict;

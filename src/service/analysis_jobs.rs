@@ -5,10 +5,12 @@
 //! analysis itself is `crate::analysis::{compare, diagnose}`.
 
 use super::context::{run_cached, JobContext};
-use super::records::{load, ModelDoc, StudyDoc, MEASUREMENT, MODEL, STUDY};
+use super::records::{load, ModelDoc, MEASUREMENT, MODEL};
 use super::store::Store;
+use super::validation::study_record::load_study;
 use crate::analysis::compare;
 use crate::analysis::diagnose::{self, DiagnoseOptions};
+use crate::analysis::ensemble::EnsembleOptions;
 use crate::analysis::measurement::Measurement;
 use crate::engine::{Recorder, RunResult};
 use crate::input::Plan;
@@ -26,6 +28,9 @@ pub struct ComparisonPayload {
     pub measurements: Option<Vec<i64>>,
     #[serde(default)]
     pub study_id: Option<i64>,
+    /// The ensemble (the study's when queued for one; default 3 seeds from seed 1).
+    #[serde(default)]
+    pub ensemble: Option<EnsembleOptions>,
 }
 
 /// Payload of a `diagnosis` job.
@@ -87,8 +92,9 @@ pub fn load_inputs(
     let ids: Vec<i64> = match (measurements, study_id) {
         (Some(ids), _) => ids.to_vec(),
         (None, Some(sid)) => {
-            load::<StudyDoc>(store, STUDY, sid)
+            load_study(store, sid)
                 .map_err(|e| e.message)?
+                .doc
                 .measurements
         }
         (None, None) => return Err("payload names neither measurements nor a study".into()),
@@ -127,7 +133,8 @@ pub fn run_comparison(payload_json: &Value, ctx: &mut JobContext) -> Result<Valu
     let ctx = &*ctx;
     let sim = simulator(ctx);
     let prog = Progress::new(ctx);
-    let c = compare::compare(&model.effects, &ms, Some(&ids), &sim, &|d, t| {
+    let ens = p.ensemble.unwrap_or_default();
+    let c = compare::compare_ensemble(&model.effects, &ms, Some(&ids), &ens, &sim, &|d, t| {
         prog.report(d, t)
     })?;
     if ctx.cancelled() {

@@ -7,13 +7,13 @@ use super::super::analysis_jobs::{ComparisonPayload, DiagnosisPayload};
 use super::super::error::ApiError;
 use super::super::extract::{Id, Typed};
 use super::super::job_types::{JobKind, JobStatus};
-use super::super::records::{
-    load, update, ModelDoc, StudyDoc, VersionDoc, MEASUREMENT, MODEL, STUDY,
-};
+use super::super::records::{load, ModelDoc, VersionDoc, MEASUREMENT, MODEL};
 use super::super::store::Store;
 use super::super::{blocking, AppState};
+use super::study_record::{check_ensemble, load_study, update_study};
 use crate::analysis::compare;
 use crate::analysis::diagnose::DiagnoseOptions;
+use crate::analysis::ensemble::EnsembleOptions;
 use crate::analysis::measurement::Measurement;
 use crate::engine::effects::registry;
 use axum::extract::State;
@@ -32,6 +32,12 @@ pub struct ComparisonRequest {
     pub study_id: Option<i64>,
     #[serde(default)]
     pub measurements: Option<Vec<i64>>,
+    /// Packing seeds per prediction (default: the study's, else 3; 1..=16).
+    #[serde(default)]
+    pub seeds: Option<usize>,
+    /// First packing seed (default: the study's, else 1).
+    #[serde(default)]
+    pub first_seed: Option<u64>,
 }
 
 /// Body of `POST /api/diagnoses`: the study, the model, and the search options.
@@ -64,6 +70,8 @@ pub struct DiagnosisRequest {
     pub false_alarm: Option<f64>,
     #[serde(default)]
     pub discriminate: Option<bool>,
+    #[serde(default)]
+    pub null_seeds: Option<usize>,
 }
 
 /// Admission: the simulations of `model` on the measurements, `repeats` times each.
@@ -90,7 +98,7 @@ fn admit(
 }
 
 /// Simulations per measurement row of a diagnosis: the count `analysis::diagnose` plans
-/// (baseline, a grid per candidate, the refinement of the top ones).
+/// (baseline, a grid per candidate, the refinement of the top ones, the control runs of the null).
 fn diagnosis_repeats(opts: &DiagnoseOptions, model: &ModelDoc) -> usize {
     let names = match &opts.candidates {
         Some(c) => c.len(),
@@ -110,7 +118,11 @@ fn diagnosis_repeats(opts: &DiagnoseOptions, model: &ModelDoc) -> usize {
     let seeds = opts
         .seeds
         .unwrap_or(crate::analysis::ensemble::DEFAULT_SEEDS);
+    let controls = opts
+        .null_seeds
+        .unwrap_or(crate::analysis::null::DEFAULT_NULL_SEEDS);
     seeds * (1 + (names + inputs) * grid_n + top.min(names) * iters + top.min(inputs) * iters)
+        + controls
 }
 
 /// Queue a comparison of `model_id` on the measurements (recorded as a study version when a
@@ -120,6 +132,7 @@ pub fn queue_comparison(
     model_id: i64,
     measurements: &[i64],
     study_id: Option<i64>,
+    ens: &EnsembleOptions,
 ) -> Result<i64, ApiError> {
     let store = state.store();
     let model = load::<ModelDoc>(store, MODEL, model_id)
@@ -138,24 +151,25 @@ pub fn queue_comparison(
             ));
         }
     }
-    admit(state, &model, measurements, 1, "this comparison")?;
+    admit(state, &model, measurements, ens.seeds, "this comparison")?;
     let payload = ComparisonPayload {
         model_id,
         measurements: Some(measurements.to_vec()),
         study_id,
+        ensemble: Some(ens.clone()),
     };
     let payload = serde_json::to_value(payload).map_err(|e| ApiError::internal(e.to_string()))?;
     let id = state.enqueue(JobKind::Comparison, &payload)?;
     if let Some(sid) = study_id {
-        let mut s: StudyDoc = load(store, STUDY, sid)?;
-        match s.versions.iter_mut().find(|v| v.model_id == model_id) {
+        let mut s = load_study(store, sid)?;
+        match s.doc.versions.iter_mut().find(|v| v.model_id == model_id) {
             Some(v) => v.comparison_id = id,
-            None => s.versions.push(VersionDoc {
+            None => s.doc.versions.push(VersionDoc {
                 model_id,
                 comparison_id: id,
             }),
         }
-        update(store, STUDY, sid, &s)?;
+        update_study(store, sid, &s)?;
     }
     Ok(id)
 }
@@ -166,7 +180,8 @@ pub async fn post_comparison(
     Typed(req): Typed<ComparisonRequest>,
 ) -> Result<(StatusCode, Json<Value>), ApiError> {
     let id = blocking(&state, move |st| {
-        let (ms, sid) = match (req.study_id, req.measurements) {
+        check_ensemble(req.seeds, req.first_seed)?;
+        let (ms, sid, study_ens) = match (req.study_id, req.measurements) {
             (Some(_), Some(_)) => {
                 return Err(ApiError::invalid(
                     "measurements",
@@ -174,12 +189,13 @@ pub async fn post_comparison(
                 ))
             }
             (Some(sid), None) => {
-                let study: StudyDoc = load(st.store(), STUDY, sid).map_err(|_| {
+                let study = load_study(st.store(), sid).map_err(|_| {
                     ApiError::invalid("study_id", format!("no study with id {sid}"))
                 })?;
-                (study.measurements, Some(sid))
+                let e = study.ensemble();
+                (study.doc.measurements, Some(sid), e)
             }
-            (None, Some(ms)) => (ms, None),
+            (None, Some(ms)) => (ms, None, EnsembleOptions::default()),
             (None, None) => {
                 return Err(ApiError::invalid(
                     "measurements",
@@ -187,7 +203,11 @@ pub async fn post_comparison(
                 ))
             }
         };
-        queue_comparison(st, req.model_id, &ms, sid)
+        let ens = EnsembleOptions {
+            seeds: req.seeds.unwrap_or(study_ens.seeds),
+            first_seed: req.first_seed.unwrap_or(study_ens.first_seed),
+        };
+        queue_comparison(st, req.model_id, &ms, sid, &ens)
     })
     .await?;
     Ok((
@@ -203,8 +223,10 @@ pub async fn post_diagnosis(
 ) -> Result<(StatusCode, Json<Value>), ApiError> {
     let id = blocking(&state, move |st| {
         let (sid, model_id) = (req.study_id, req.model_id);
-        let mut study: StudyDoc = load(st.store(), STUDY, sid)
+        let mut study = load_study(st.store(), sid)
             .map_err(|_| ApiError::invalid("study_id", format!("no study with id {sid}")))?;
+        // the study's ensemble unless the request names its own
+        let ens = study.ensemble();
         let model: ModelDoc = load(st.store(), MODEL, model_id)
             .map_err(|_| ApiError::invalid("model_id", format!("no model with id {model_id}")))?;
         let options = DiagnoseOptions {
@@ -214,18 +236,25 @@ pub async fn post_diagnosis(
             refine_iterations: req.refine_iterations,
             refine_top: req.refine_top,
             inputs: req.inputs,
-            seeds: req.seeds,
-            first_seed: req.first_seed,
+            seeds: Some(req.seeds.unwrap_or(ens.seeds)),
+            first_seed: Some(req.first_seed.unwrap_or(ens.first_seed)),
             screen_seeds: req.screen_seeds,
             step_budget_factor: req.step_budget_factor,
             false_alarm: req.false_alarm,
             discriminate: req.discriminate,
+            null_seeds: req.null_seeds,
         };
         options
             .validate(&model.effects)
             .map_err(|(field, message)| ApiError::invalid(field, message))?;
         let repeats = diagnosis_repeats(&options, &model);
-        admit(st, &model, &study.measurements, repeats, "this diagnosis")?;
+        admit(
+            st,
+            &model,
+            &study.doc.measurements,
+            repeats,
+            "this diagnosis",
+        )?;
         let payload = DiagnosisPayload {
             study_id: sid,
             model_id,
@@ -234,8 +263,8 @@ pub async fn post_diagnosis(
         let payload =
             serde_json::to_value(payload).map_err(|e| ApiError::internal(e.to_string()))?;
         let id = st.enqueue(JobKind::Diagnosis, &payload)?;
-        study.diagnoses.push(id);
-        update(st.store(), STUDY, sid, &study)?;
+        study.doc.diagnoses.push(id);
+        update_study(st.store(), sid, &study)?;
         Ok(id)
     })
     .await?;

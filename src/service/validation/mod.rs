@@ -16,6 +16,7 @@ mod analyses;
 mod measurements;
 mod models;
 mod studies;
+pub(crate) mod study_record;
 
 use super::error::ApiError;
 use super::extract::QueryParams;

@@ -11,6 +11,7 @@ use super::super::{blocking, AppState};
 use super::analyses::queue_comparison;
 use super::list_of;
 use super::models::{self, ModelRequest};
+use super::study_record::{check_ensemble, load_study, StudyRecord};
 use crate::analysis::compare::Comparison;
 use crate::analysis::diagnose::{CandidateResult, Diagnosis};
 use crate::analysis::measurement::Measurement;
@@ -29,6 +30,12 @@ pub struct StudyRequest {
     pub measurements: Vec<i64>,
     #[serde(default)]
     pub models: Vec<i64>,
+    /// Packing seeds per prediction of this study (default 3, 1..=16).
+    #[serde(default)]
+    pub seeds: Option<usize>,
+    /// First packing seed of the model ensemble (default 1).
+    #[serde(default)]
+    pub first_seed: Option<u64>,
 }
 
 /// Body of `POST /api/studies/{id}/versions`: exactly one of `{model_id}`, `{name, effects,
@@ -87,20 +94,29 @@ pub async fn post(
         }
         check_ids(st.store(), MEASUREMENT, &ms, "measurements")?;
         check_ids(st.store(), MODEL, &req.models, "models")?;
+        check_ensemble(req.seeds, req.first_seed)?;
         let name = req.name.0;
-        let doc = StudyDoc {
-            name: name.clone(),
-            measurements: ms.clone(),
-            versions: vec![],
-            diagnoses: vec![],
+        let rec = StudyRecord {
+            doc: StudyDoc {
+                name: name.clone(),
+                measurements: ms.clone(),
+                versions: vec![],
+                diagnoses: vec![],
+            },
+            seeds: req.seeds,
+            first_seed: req.first_seed,
         };
-        let sid = put(st.store(), STUDY, &name, &doc)?;
+        let ens = rec.ensemble();
+        let sid = put(st.store(), STUDY, &name, &rec)?;
         let comps = req
             .models
             .iter()
-            .map(|&m| queue_comparison(st, m, &ms, Some(sid)))
+            .map(|&m| queue_comparison(st, m, &ms, Some(sid), &ens))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(json!({"id": sid, "name": name, "measurements": ms, "comparisons": comps}))
+        Ok(
+            json!({"id": sid, "name": name, "measurements": ms, "comparisons": comps,
+            "seeds": ens.seeds, "first_seed": ens.first_seed}),
+        )
     })
     .await?;
     Ok((StatusCode::CREATED, Json(out)))
@@ -215,10 +231,17 @@ pub async fn post_version(
 ) -> Result<(StatusCode, Json<Value>), ApiError> {
     let out = blocking(&state, move |st| {
         let store = st.store();
-        let study: StudyDoc = load(store, STUDY, sid)?;
+        let study = load_study(store, sid)?;
         let model_id = version_model(store, req)?;
-        let cid = queue_comparison(st, model_id, &study.measurements, Some(sid))?;
-        let version = load::<StudyDoc>(store, STUDY, sid)?
+        let cid = queue_comparison(
+            st,
+            model_id,
+            &study.doc.measurements,
+            Some(sid),
+            &study.ensemble(),
+        )?;
+        let version = load_study(store, sid)?
+            .doc
             .versions
             .iter()
             .position(|v| v.model_id == model_id)
@@ -299,7 +322,9 @@ fn diagnosis_json(d: i64, j: &JobRecord) -> Value {
 }
 
 fn study_json(store: &Store, sid: i64) -> Result<Value, ApiError> {
-    let s: StudyDoc = load(store, STUDY, sid)?;
+    let rec = load_study(store, sid)?;
+    let ens = rec.ensemble();
+    let s = rec.doc;
     let mut measurements = vec![];
     for &mid in &s.measurements {
         let m: Measurement = load(store, MEASUREMENT, mid)?;
@@ -333,7 +358,8 @@ fn study_json(store: &Store, sid: i64) -> Result<Value, ApiError> {
         }
     }
     Ok(
-        json!({"id": sid, "name": s.name, "measurements": measurements, "versions": versions, "diagnoses": diagnoses}),
+        json!({"id": sid, "name": s.name, "seeds": ens.seeds, "first_seed": ens.first_seed,
+            "measurements": measurements, "versions": versions, "diagnoses": diagnoses}),
     )
 }
 
