@@ -454,7 +454,7 @@ fn validation_paths() -> Value {
             "requestBody": body("DiagnosisRequest"),
             "responses": {"202": ok("Queued", "AnalysisQueued")}
         }},
-        "/api/diagnoses/{id}": {"get": read_one("A diagnosis job: ranked candidates with fitted values, error left, share of the misfit explained, dAIC/dBIC and significance; a verdict", "Diagnosis", "AnalysisJob")}
+        "/api/diagnoses/{id}": {"get": read_one("A diagnosis job: ranked candidates (effects and inputs apart) with fitted values and 95 % intervals, error left, share of the misfit explained, dAIC/dBIC, significance (p_value, p_null against the null calibrated on control pseudo-measurements, null_scale, null_samples) and against the best alternative (best_alternative, delta_bic_vs_best_alternative, significant_vs_best_alternative); null_seeds, null_baseline_chi2; a verdict", "Diagnosis", "AnalysisJob")}
     })
 }
 
@@ -523,7 +523,11 @@ fn job_schemas() -> Value {
         "Metrics": {"type": "object", "properties": {
             "initial_modulus_mpa": {"type": "number"}, "peak_stress_mpa": {"type": "number"},
             "plateau_stress_mpa": {"type": "number", "nullable": true}, "plateau_force_n": {"type": "number", "nullable": true},
-            "failure_mode": {"type": "string", "enum": ["delamination", "interlayer_tearing", "none"]}}},
+            "failure_mode": {"type": "string", "enum": ["delamination", "interlayer_tearing", "none"]},
+            "initial_modulus_criterion": {"type": "string", "description": "How E0 was fitted (README, Modelling conventions)"},
+            "initial_modulus_event_strain": {"type": "number", "nullable": true, "description": "Strain of the first bond broken during loading"},
+            "initial_modulus_by_window": {"type": "array", "items": {"type": "object", "properties": {
+                "window_strain": {"type": "number"}, "initial_modulus_mpa": {"type": "number"}}}}}},
         "Table": {"type": "object", "required": ["columns", "rows"], "description": "An export table: column names with units, rows of scalars (null = empty)",
             "properties": {"columns": {"type": "array", "items": {"type": "string"}},
                 "rows": {"type": "array", "items": {"type": "array", "items": {"nullable": true}}}}}
@@ -582,6 +586,7 @@ fn sweep_schemas() -> Value {
                     "n50": nums(), "initial_modulus_mpa": nums(),
                     "initial_modulus_sd_mpa": {"type": "array", "items": {"type": "number", "nullable": true}},
                     "n": ints()}}},
+            "modulus_ratios": {"type": "array", "description": "Offset/aligned initial-modulus ratio per adhesion series and N50: ratio of the means, mean +- sd of per-seed ratios, the shear-lag ratio, and the same per fitting window", "items": {"type": "object"}},
             "slurm_arrays": {"type": "array", "description": "Slurm sweeps only", "items": {"type": "object", "properties": {
                 "job_id": {"type": "string"}, "dir": {"type": "string"}, "state": {"type": "string"}}}}}}]},
         "Curves": {"type": "object", "properties": {"curves": {"type": "array", "items": {"type": "object", "properties": {
@@ -619,10 +624,13 @@ fn validation_schemas() -> Value {
             "origin": {"type": "string", "nullable": true, "description": "e.g. `diagnosis 7: edge_debond`"}}},
         "StudyRequest": {"type": "object", "required": ["name", "measurements"], "additionalProperties": false, "properties": {
             "name": name, "measurements": {"type": "array", "minItems": 1, "items": id},
-            "models": {"type": "array", "items": id, "default": [], "description": "A comparison is queued per model"}}},
+            "models": {"type": "array", "items": id, "default": [], "description": "A comparison is queued per model"},
+            "seeds": {"type": "integer", "minimum": 1, "maximum": 16, "description": "Packing seeds per prediction (ensemble size), default 3; used by the study's comparisons and diagnoses"},
+            "first_seed": {"type": "integer", "minimum": 0, "description": "First packing seed of the ensemble"}}},
         "StudyCreated": {"type": "object", "properties": {"id": id, "name": {"type": "string"}, "measurements": ints(),
             "comparisons": {"type": "array", "items": id, "description": "Ids of the comparison jobs queued"}}},
         "Study": {"type": "object", "properties": {"id": id, "name": {"type": "string"},
+            "seeds": {"type": "integer", "description": "The study's ensemble size"}, "first_seed": {"type": "integer"},
             "measurements": {"type": "array", "description": "Measured points with uncertainty and, per version, the model on those points, its whole curve and the residuals", "items": {"type": "object"}},
             "versions": {"type": "array", "items": {"type": "object", "properties": {
                 "version": {"type": "integer"}, "model_id": id, "model_name": {"type": "string", "nullable": true},
@@ -640,7 +648,9 @@ fn validation_schemas() -> Value {
             "version": {"type": "integer", "nullable": true}}},
         "ComparisonRequest": {"type": "object", "required": ["model_id"], "additionalProperties": false,
             "description": "model_id with either study_id or measurements",
-            "properties": {"model_id": id, "study_id": id, "measurements": {"type": "array", "minItems": 1, "items": id}}},
+            "properties": {"model_id": id, "study_id": id, "measurements": {"type": "array", "minItems": 1, "items": id},
+            "seeds": {"type": "integer", "minimum": 1, "maximum": 16, "description": "Packing seeds per prediction (ensemble size)"},
+            "first_seed": {"type": "integer", "minimum": 0, "description": "First packing seed of the ensemble"}}},
         "DiagnosisRequest": {"type": "object", "required": ["study_id", "model_id"], "additionalProperties": false, "properties": {
             "study_id": id, "model_id": id,
             "candidates": {"type": "array", "items": {"type": "string"}, "description": "Effect names (default: every registry effect the model lacks)"},
@@ -652,7 +662,8 @@ fn validation_schemas() -> Value {
             "seeds": {"type": "integer", "minimum": 0, "description": "Packing seeds per prediction"},
             "first_seed": {"type": "integer", "minimum": 0}, "screen_seeds": {"type": "integer", "minimum": 0},
             "step_budget_factor": {"type": "number"}, "false_alarm": {"type": "number"},
-            "discriminate": {"type": "boolean"}}},
+            "discriminate": {"type": "boolean"},
+            "null_seeds": {"type": "integer", "minimum": 2, "maximum": 32, "description": "Control pseudo-measurements (baseline on other packing seeds plus noise) that calibrate the null distribution of each candidate's improvement (default 8)"}}},
         "AnalysisQueued": {"type": "object", "properties": {"id": id,
             "kind": {"type": "string", "enum": ["comparison", "diagnosis"]}, "status": {"type": "string", "enum": ["queued"]}}},
         "AnalysisJob": {"type": "object", "properties": {"id": id,
