@@ -98,8 +98,19 @@ pub fn adhesion_bond(
     d: f64,
     t: f64,
 ) -> (BondCore, BondExt) {
+    adhesion_on_section(plan, i, j, d, section(r1, r2, t))
+}
+
+/// Table 2 stiffness per unit area and strengths on a bond section (radius, area, inertia).
+fn adhesion_on_section(
+    plan: &Plan,
+    i: u32,
+    j: u32,
+    d: f64,
+    sec: (f64, f64, f64),
+) -> (BondCore, BondExt) {
     let s = &plan.interface;
-    let sec @ (_, area, inertia) = section(r1, r2, t);
+    let (_, area, inertia) = sec;
     let props = Props {
         kn_a: s.kn_n_mm3 * area,
         ks_a: s.ks_n_mm3 * area,
@@ -122,17 +133,7 @@ pub fn wall_adhesion_bond(
     d: f64,
     t: f64,
 ) -> (BondCore, BondExt) {
-    let s = &plan.interface;
-    let sec @ (_, area, inertia) = section(0.5 * l, 0.5 * l, t);
-    let props = Props {
-        kn_a: s.kn_n_mm3 * area,
-        ks_a: s.ks_n_mm3 * area,
-        kn_i: s.kn_n_mm3 * inertia,
-        ten: s.tensile_strength_mpa,
-        coh: s.cohesion_mpa,
-        tan_phi: s.friction_angle_deg.to_radians().tan(),
-    };
-    assemble(i, j, d, sec, props)
+    adhesion_on_section(plan, i, j, d, section(0.5 * l, 0.5 * l, t))
 }
 
 /// Shared-node pin on a smooth glass wall (`glass_wall.rs`): an unbreakable hinge, stiffness per
