@@ -23,8 +23,8 @@ pub use read::{MAX_EFFECTS, MAX_NAME_CHARS};
 pub use validate::resolve_effects;
 
 pub use crate::engine::config::{
-    Adhesion, Cracks, EffectPlan, GlassModel, GlassParams, InterfaceParams, Plan, PvbParams,
-    Resolution, Sizes, SoftMode, TestKind,
+    Adhesion, Cracks, EffectPlan, GlassModel, GlassParams, InterfaceParams, InterfaceShape, Plan,
+    PvbParams, Resolution, Sizes, SoftMode, TestKind,
 };
 
 /// Former names of the parameter groups (kept so existing code compiles).

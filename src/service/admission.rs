@@ -25,7 +25,7 @@
 
 use super::error::ApiError;
 use crate::engine::MAX_STEPS;
-use crate::input::{GlassModel, Plan, Resolution, TestKind};
+use crate::input::{Adhesion, GlassModel, InterfaceShape, Plan, Resolution, TestKind};
 use axum::http::StatusCode;
 use serde::Serialize;
 
@@ -114,7 +114,10 @@ pub fn estimate_dt_critical_s(plan: &Plan) -> f64 {
         .find(|(t, r, _)| *t == plan.test && *r == plan.resolution)
         .map_or(DT_REF_S[5].2, |e| e.2);
     let ms = (plan.mass_scale / 160.0).max(0.0);
-    let pvb = reference * ms.sqrt() * (8.0 / plan.pvb.emod_mpa.max(1e-9)).sqrt().min(1.0);
+    let pvb = reference
+        * ms.sqrt()
+        * (8.0 / plan.pvb.emod_mpa.max(1e-9)).sqrt().min(1.0)
+        * smooth_wall_dt_factor(plan);
     match (plan.test, plan.glass_model) {
         (TestKind::Ut, _) | (_, GlassModel::Rigid) => pvb,
         (_, GlassModel::Bonded) => {
@@ -124,6 +127,20 @@ pub fn estimate_dt_critical_s(plan: &Plan) -> f64 {
                 * (ms * (g.density_kg_m3 / 2500.0) / (g.young_mpa / 70_000.0)).sqrt();
             pvb.min(glass)
         }
+    }
+}
+
+/// The smooth glass wall (`interface.shape` smooth) bonds the first PVB layer on tributary
+/// areas and pins it for shared nodes, both stiffer against a PVB disk's mass than the bumpy
+/// row's bonds: measured stable steps against the bumpy interface's, `fraglam run` at 0.05 mm,
+/// 2026-12-15 (engine physics.4): calibrated 0.81 (coarse) and 0.68-0.83 (paper), shared nodes
+/// 0.23 (coarse) and 0.26 (paper). The factors take the low ends, so the estimate errs towards
+/// more steps.
+fn smooth_wall_dt_factor(plan: &Plan) -> f64 {
+    match (plan.test, plan.interface.shape, plan.adhesion) {
+        (TestKind::Ut, ..) | (_, InterfaceShape::Bumpy, _) => 1.0,
+        (_, InterfaceShape::Smooth, Adhesion::Calibrated) => 0.68,
+        (_, InterfaceShape::Smooth, Adhesion::SharedNodes) => 0.21,
     }
 }
 
@@ -282,6 +299,15 @@ mod tests {
             json!({"test": "mtct", "resolution": "coarse", "displacement_mm": 0.05, "pvb": {"emod_mpa": 40}}),
         ));
         assert!(stiff.steps >= 49.0 && stiff.steps < 2.0 * 49.0, "{stiff:?}");
+        // the smooth wall's stiffer interface (measured 42 and 156 steps)
+        for (adhesion, measured) in [("calibrated", 42.0), ("shared_nodes", 156.0)] {
+            let e = estimate(&plan(json!({"test": "mtct", "resolution": "coarse",
+                "displacement_mm": 0.05, "adhesion": adhesion, "interface": {"shape": "smooth"}})));
+            assert!(
+                e.steps >= measured && e.steps < 1.5 * measured,
+                "{adhesion}: {e:?}"
+            );
+        }
     }
 
     #[test]
