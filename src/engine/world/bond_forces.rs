@@ -18,7 +18,7 @@ impl World {
     pub(super) fn bond_forces(&mut self) {
         let mut acc = RunAcc::EMPTY;
         let broke = self.soft_bond_forces(&mut acc) + self.parallel_bond_forces(&mut acc);
-        acc.flush(&mut self.particles);
+        acc.flush(&mut Split::new(&mut self.particles));
         let broke = broke + self.spring_forces();
         self.broken_count += broke;
     }
@@ -54,7 +54,7 @@ impl World {
                 let o = soft_bond::update(c, &mut ext[b], st, k.d - c.d0, k.dus, k.theta, &law);
                 state[b] = o.state;
                 if bond::carries_load(o.state) {
-                    acc.apply_split(&mut p, i, j, &k, o.t, o.fs, o.m);
+                    acc.apply(&mut p, i, j, &k, o.t, o.fs, o.m);
                 } else {
                     broke += 1;
                     freed.push((c.i, c.j));
@@ -93,7 +93,7 @@ impl World {
                     parallel_bond::update(c, &mut ext[b], k.d - c.d0, k.dus, k.theta, mcf);
                 state[b] = o.state;
                 if o.state == bond::INTACT {
-                    acc.apply_split(&mut p, i, j, &k, o.t, o.fs, o.m);
+                    acc.apply(&mut p, i, j, &k, o.t, o.fs, o.m);
                 } else {
                     broke += 1;
                     freed.push((c.i, c.j));

@@ -33,8 +33,10 @@ pub(super) struct PairKin {
     pub theta: f64,
 }
 
-#[inline(always)]
-pub(super) fn pair_kin(p: &Particles, i: usize, j: usize, arm_i: f64, dt: f64) -> PairKin {
+/// The one-pass form of `Centre::of` + `pair_kin_at` on the particle container: the reference
+/// the blocked kernels' bits are tested against.
+#[cfg(test)]
+fn pair_kin(p: &Particles, i: usize, j: usize, arm_i: f64, dt: f64) -> PairKin {
     let (dx, dy, d) = centre_distance(p, i, j);
     let inv_d = 1.0 / d;
     let (nx, ny) = (dx * inv_d, dy * inv_d);
@@ -77,16 +79,22 @@ pub(super) struct Centre {
 #[inline(always)]
 pub(super) fn centres(s: &Split, core: &[BondCore], out: &mut [Centre; BLOCK]) {
     for (o, c) in out.iter_mut().zip(core) {
-        let (i, j) = (c.i as usize, c.j as usize);
-        let dx = s.x[j] - s.x[i];
-        let dy = s.y[j] - s.y[i];
+        *o = Centre::of(s, c.i as usize, c.j as usize);
+    }
+}
+
+impl Centre {
+    /// The centre line of the pair (i, j): the operations of `centre_distance`, then 1 / d.
+    #[inline(always)]
+    pub(super) fn of(s: &Split, i: usize, j: usize) -> Centre {
+        let (dx, dy) = s.separation(i, j);
         let d = (dx * dx + dy * dy).sqrt().max(1e-12);
-        *o = Centre {
+        Centre {
             dx,
             dy,
             d,
             inv_d: 1.0 / d,
-        };
+        }
     }
 }
 
@@ -131,12 +139,25 @@ pub(super) struct Split<'a> {
     vy: &'a [f64],
     w: &'a [f64],
     th: &'a [f64],
+    r: &'a [f64],
     fx: &'a mut [f64],
     fy: &'a mut [f64],
     tq: &'a mut [f64],
 }
 
 impl<'a> Split<'a> {
+    /// Radius of particle `i`, mm.
+    #[inline(always)]
+    pub fn radius(&self, i: usize) -> f64 {
+        self.r[i]
+    }
+
+    /// Centre-to-centre vector from i to j, mm.
+    #[inline(always)]
+    pub fn separation(&self, i: usize, j: usize) -> (f64, f64) {
+        (self.x[j] - self.x[i], self.y[j] - self.y[i])
+    }
+
     #[inline(always)]
     pub fn new(p: &'a mut Particles) -> Self {
         let n = p.x.len();
@@ -147,6 +168,7 @@ impl<'a> Split<'a> {
             vy,
             omega,
             angle,
+            radius,
             fx,
             fy,
             torque,
@@ -159,6 +181,7 @@ impl<'a> Split<'a> {
             vy: &vy[..n],
             w: &omega[..n],
             th: &angle[..n],
+            r: &radius[..n],
             fx: &mut fx[..n],
             fy: &mut fy[..n],
             tq: &mut torque[..n],
@@ -185,32 +208,9 @@ impl RunAcc {
         torque: 0.0,
     };
 
-    /// Make `i` the current particle (storing the previous one).
+    /// Store the current particle's force and torque.
     #[inline(always)]
-    fn enter(&mut self, p: &mut Particles, i: usize) {
-        if i != self.i {
-            self.flush(p);
-            *self = RunAcc {
-                i,
-                fx: p.fx[i],
-                fy: p.fy[i],
-                torque: p.torque[i],
-            };
-        }
-    }
-
-    #[inline(always)]
-    pub fn flush(&self, p: &mut Particles) {
-        if self.i != usize::MAX {
-            p.fx[self.i] = self.fx;
-            p.fy[self.i] = self.fy;
-            p.torque[self.i] = self.torque;
-        }
-    }
-
-    /// `flush` on split arrays.
-    #[inline(always)]
-    pub fn flush_split(&self, s: &mut Split) {
+    pub fn flush(&self, s: &mut Split) {
         if self.i != usize::MAX {
             s.fx[self.i] = self.fx;
             s.fy[self.i] = self.fy;
@@ -218,10 +218,11 @@ impl RunAcc {
         }
     }
 
-    /// `apply` on split arrays (the same operations).
+    /// Apply tension `t`, shear `fs` (on j along the tangent) and moment `m` to the pair, with
+    /// particle i in the accumulator (a new i stores the previous one first).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn apply_split(
+    pub fn apply(
         &mut self,
         s: &mut Split,
         i: usize,
@@ -232,7 +233,7 @@ impl RunAcc {
         m: f64,
     ) {
         if i != self.i {
-            self.flush_split(s);
+            self.flush(s);
             *self = RunAcc {
                 i,
                 fx: s.fx[i],
@@ -247,31 +248,6 @@ impl RunAcc {
         self.fx -= fxj;
         self.fy -= fyj;
         s.tq[j] += -k.lj * fs - m;
-        self.torque += -k.li * fs + m;
-    }
-
-    /// Apply tension `t`, shear `fs` (on j along the tangent) and moment `m` to the pair, with
-    /// particle i in the accumulator.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    pub fn apply(
-        &mut self,
-        p: &mut Particles,
-        i: usize,
-        j: usize,
-        k: &PairKin,
-        t: f64,
-        fs: f64,
-        m: f64,
-    ) {
-        self.enter(p, i);
-        let fxj = -t * k.nx - fs * k.ny;
-        let fyj = -t * k.ny + fs * k.nx;
-        p.fx[j] += fxj;
-        p.fy[j] += fyj;
-        self.fx -= fxj;
-        self.fy -= fyj;
-        p.torque[j] += -k.lj * fs - m;
         self.torque += -k.li * fs + m;
     }
 }
