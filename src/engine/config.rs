@@ -207,6 +207,12 @@ pub struct Plan {
     /// Fragment count in 50 x 50 mm (MTCT).
     pub n50: f64,
     pub cracks: Cracks,
+    /// Explicit crack positions of the top glass sheet (MTCT), mm from the specimen's left end,
+    /// sorted; the bottom sheet follows `cracks` (`scenario::crack_layout`). None: equally
+    /// spaced from `n50`. Left out of the serialised plan when None, so the cache keys of plans
+    /// without it keep their form.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crack_positions_mm: Option<Vec<f64>>,
     pub adhesion: Adhesion,
     pub resolution: Resolution,
     pub glass_model: GlassModel,
@@ -257,7 +263,8 @@ impl Plan {
         serde_json::to_string(self).expect("plan serialises")
     }
 
-    /// Fragment length from N50, mm: `50 / sqrt(N50)` (our convention; docs/physics.md).
+    /// Fragment length from N50, mm: `50 / sqrt(N50)` (our convention; docs/physics.md). With
+    /// explicit crack positions N50 is derived from their mean spacing, so this is that spacing.
     pub fn fragment_length_mm(&self) -> f64 {
         50.0 / self.n50.sqrt()
     }

@@ -24,10 +24,19 @@ pub enum Kind {
     Bool,
     /// The list of effects, each `{"name": ..., <param>: number, ...}` (see the effect registry).
     Effects,
+    /// A list of 2 to [`MAX_LIST_NUMBERS`] finite numbers in the field's unit (the reading checks
+    /// the JSON types and the count; the checks of the values are a validation step of their
+    /// own, which the description names).
+    Numbers,
     /// An object of named sub-fields (`pvb`, `interface`, `glass`); its members are the table
     /// rows whose name starts with `<group>.`.
     Group,
 }
+
+/// Longest list a [`Kind::Numbers`] field takes (`crack_positions_mm`: 1000 cracks, far more
+/// than a 2 m specimen cut into fragments of two glass disks at the coarse resolution holds
+/// within the particle limit; it keeps the spec and its checks small).
+pub const MAX_LIST_NUMBERS: usize = 1000;
 
 /// A field's default.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -168,6 +177,7 @@ impl Field {
                 .join(", "),
             (Kind::Bool, _) => "`true`, `false`".into(),
             (Kind::Effects, _) => "see `GET /api/effects`".into(),
+            (Kind::Numbers, _) => format!("list of 2 to {MAX_LIST_NUMBERS} numbers"),
             (Kind::Group, _) => "object".into(),
             (Kind::Integer, Some(b)) if b.max >= u64::MAX as f64 => {
                 format!("integer >= {}", num(b.min))
@@ -283,9 +293,18 @@ pub static FIELDS: &[Field] = &[
     choice("test", &["ut", "tct", "mtct"], DefaultValue::Required, ALL,
         "which test: PVB uniaxial tension (`ut`), through-crack tension (`tct`) or multi-fragment TCT (`mtct`)"),
     number("n50", "-", Num(45.0), pos(10_000.0), MTCT,
-        "fragments in 50 x 50 mm; fragment length = 50 / sqrt(N50) mm"),
+        "fragments in 50 x 50 mm; fragment length = 50 / sqrt(N50) mm; with `crack_positions_mm` derived from their mean spacing l as (50 / l)^2, and a given `n50` must agree within 1 %"),
     choice("cracks", &["aligned", "offset"], DefaultValue::Choice("aligned"), MTCT,
         "crack layout: both sheets cracked at the same places, or the bottom sheet's cracks at the middle of the top sheet's fragments (the paper's non-aligned)"),
+    Field {
+        name: "crack_positions_mm",
+        unit: "mm",
+        kind: Kind::Numbers,
+        default: DefaultValue::Derived("equally spaced from `n50`"),
+        bounds: None,
+        tests: MTCT,
+        description: "top glass sheet's crack positions, mm from the specimen's left (clamped) end, strictly increasing; each crack at least 4 glass disk radii (two disk diameters) from either end and from its neighbours; the bottom sheet follows `cracks` (`offset`: midpoints of neighbouring top cracks, plus half the end spacing beyond the outermost ones); `n50` is then derived from the mean spacing (README, Modelling conventions)",
+    },
     choice("adhesion", &["calibrated", "shared_nodes"], DefaultValue::Choice("calibrated"), LAMINATES,
         "glass-PVB adhesion: breakable bonds with the paper's Table 2 values, or PVB particles that touch the glass move with it"),
     choice("resolution", &["paper", "coarse"], DefaultValue::Choice("paper"), ALL,
@@ -506,6 +525,12 @@ fn field_schema(f: &Field) -> Value {
             s.insert("type".into(), json!("array"));
             s.insert("items".into(), effect_schema());
         }
+        Kind::Numbers => {
+            s.insert("type".into(), json!("array"));
+            s.insert("items".into(), json!({"type": "number"}));
+            s.insert("minItems".into(), json!(2));
+            s.insert("maxItems".into(), json!(MAX_LIST_NUMBERS));
+        }
         Kind::Group => {}
     }
     if let Some(b) = f.bounds {
@@ -698,7 +723,21 @@ mod tests {
                 _ => keys.push(k.clone()),
             }
         }
-        // `sizes` is derived from `resolution` and `glass.disk_radius_mm`
+        // `sizes` is derived from `resolution` and `glass.disk_radius_mm`; `crack_positions_mm`
+        // is left out of the serialised plan when not given (cache keys keep their form)
+        let explicit = super::super::parse_spec(
+            &serde_json::json!({"test": "mtct", "crack_positions_mm": [40, 60, 80]}),
+        )
+        .unwrap();
+        let v = serde_json::to_value(&explicit).unwrap();
+        keys.extend(
+            v.as_object()
+                .unwrap()
+                .keys()
+                .filter(|k| !keys.contains(k))
+                .cloned()
+                .collect::<Vec<_>>(),
+        );
         for k in &keys {
             assert!(
                 k == "sizes" || field(k).is_some(),

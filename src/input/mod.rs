@@ -367,4 +367,110 @@ mod tests {
             parse_spec_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
         }
     }
+
+    #[test]
+    fn crack_positions_define_the_top_sheet_and_n50() {
+        // spacings 25 mm: N50 = (50 / 25)^2 = 4
+        let p =
+            parse_spec(&json!({"test": "mtct", "crack_positions_mm": [20, 45, 70, 95]})).unwrap();
+        assert_eq!(p.crack_positions_mm, Some(vec![20.0, 45.0, 70.0, 95.0]));
+        assert_eq!(p.n50, 4.0);
+        assert!(
+            p.canonical_json()
+                .contains(r#""cracks":"aligned","crack_positions_mm":[20.0,45.0,70.0,95.0],"#),
+            "{}",
+            p.canonical_json()
+        );
+        // unequal spacings 10, 30, 35: mean 25 mm, the same N50
+        let q =
+            parse_spec(&json!({"test": "mtct", "crack_positions_mm": [20, 30, 60, 95]})).unwrap();
+        assert_eq!(q.n50, 4.0);
+        assert_ne!(p.canonical_json(), q.canonical_json());
+        // a given n50 within 1 % is accepted, and the plan keeps the derived value
+        let r = parse_spec(
+            &json!({"test": "mtct", "n50": 4.03, "crack_positions_mm": [20, 45, 70, 95]}),
+        )
+        .unwrap();
+        assert_eq!(r.canonical_json(), p.canonical_json());
+        let e = err(json!({"test": "mtct", "n50": 45, "crack_positions_mm": [20, 45, 70, 95]}));
+        assert_eq!(e.field, "n50");
+        assert!(
+            e.message
+                .starts_with("n50 = 45 disagrees with crack_positions_mm")
+                && e.message.contains("N50 = (50 / spacing)^2 = 4;"),
+            "{}",
+            e.message
+        );
+        // null stands for the default (equally spaced from n50)
+        assert_eq!(
+            parse_spec(&json!({"test": "mtct", "crack_positions_mm": null}))
+                .unwrap()
+                .canonical_json(),
+            parse_spec(&json!({"test": "mtct"}))
+                .unwrap()
+                .canonical_json()
+        );
+    }
+
+    #[test]
+    fn bad_crack_positions_name_the_field_and_the_entry() {
+        let f = |v: serde_json::Value| {
+            let mut spec = json!({"test": "mtct"});
+            spec["crack_positions_mm"] = v;
+            let e = err(spec);
+            (e.field, e.message)
+        };
+        let cases = [
+            (json!([20, "x"]), "crack_positions_mm[1]", "must be a number (mm), got the string \"x\""),
+            (json!([20]), "crack_positions_mm", "must list 2 to 1000 numbers (mm), got an array of 1 value"),
+            (json!(40), "crack_positions_mm", "must be a list of numbers (mm) such as [20, 45.5, 80], got the number 40"),
+            (json!([20, 10]), "crack_positions_mm[1]", "must be greater than crack_positions_mm[0] = 20 (positions strictly increasing), got 10"),
+            (json!([20, 30, 30]), "crack_positions_mm[2]", "must be greater than crack_positions_mm[1] = 30 (positions strictly increasing), got 30"),
+            // paper glass disks r = 0.25 mm: 1 mm from the ends and between cracks
+            (json!([0.5, 20]), "crack_positions_mm[0]", "must lie in [1, 124] mm (4 glass disk radii, 1 mm, inside the 125 mm specimen), got 0.5"),
+            (json!([20, 124.5]), "crack_positions_mm[1]", "must lie in [1, 124] mm (4 glass disk radii, 1 mm, inside the 125 mm specimen), got 124.5"),
+            (json!([20, 20.5]), "crack_positions_mm[1]", "is 0.5 mm from crack_positions_mm[0] = 20: neighbouring cracks must be at least 4 glass disk radii (1 mm) apart"),
+        ];
+        for (v, field, message) in cases {
+            assert_eq!(
+                f(v.clone()),
+                (field.to_string(), message.to_string()),
+                "{v}"
+            );
+        }
+        // the floor follows the glass disk radius (coarse: 0.375 mm, so 1.5 mm)
+        let e =
+            err(json!({"test": "mtct", "resolution": "coarse", "crack_positions_mm": [20, 21.2]}));
+        assert_eq!(e.field, "crack_positions_mm[1]");
+        assert!(parse_spec(&json!({"test": "mtct", "crack_positions_mm": [20, 21.2]})).is_ok());
+        // and the specimen length
+        let e = err(json!({"test": "mtct", "length_mm": 50, "crack_positions_mm": [20, 60]}));
+        assert_eq!(e.field, "crack_positions_mm[1]");
+        // too many entries, and the other tests
+        let many: Vec<f64> = (0..1001).map(|k| 1.0 + k as f64).collect();
+        assert_eq!(
+            f(json!(many)),
+            (
+                "crack_positions_mm".to_string(),
+                "must list 2 to 1000 numbers (mm), got an array of 1001 values".to_string()
+            )
+        );
+        for test in ["tct", "ut"] {
+            let e = err(json!({"test": test, "crack_positions_mm": [20, 40]}));
+            assert_eq!(
+                (e.field.as_str(), e.message.as_str()),
+                (
+                    "crack_positions_mm",
+                    format!("applies only to mtct (this spec's test is {test})").as_str()
+                )
+            );
+        }
+        // an N50 beyond the field's bounds: tiny disks, cracks 0.1 mm apart (N50 250 000)
+        let spaced: Vec<f64> = (0..20).map(|k| 10.0 + 0.1 * k as f64).collect();
+        let e = err(
+            json!({"test": "mtct", "glass": {"disk_radius_mm": 0.02}, "crack_positions_mm": spaced}),
+        );
+        assert_eq!(e.field, "crack_positions_mm");
+        assert!(e.message.contains("outside n50's bounds"), "{}", e.message);
+    }
 }

@@ -10,7 +10,9 @@ use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
 use std::collections::BTreeMap;
 
-use super::fields::{did_you_mean, field, members, num, DefaultValue, Field, Kind};
+use super::fields::{
+    did_you_mean, field, members, num, DefaultValue, Field, Kind, MAX_LIST_NUMBERS,
+};
 use super::{EffectSpec, SpecError};
 use crate::engine::config::{Resolution, TestKind};
 
@@ -124,6 +126,17 @@ impl<'a> Input<'a> {
         }
     }
 
+    /// Whether the spec gives this field (a null counts as not given).
+    pub fn given(&self, name: &str) -> bool {
+        self.given.contains_key(row(name).name)
+    }
+
+    /// A list-of-numbers field (`Kind::Numbers`), if given; each entry already a number.
+    pub fn nums(&self, name: &str) -> Option<Vec<f64>> {
+        let v = self.given.get(row(name).name)?.as_array()?;
+        Some(v.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
+    }
+
     /// A flag field: the given value or the default.
     pub fn flag(&self, name: &str) -> bool {
         let f = row(name);
@@ -223,12 +236,23 @@ fn unknown_field(path: &str, key: &str, group: Option<&str>) -> SpecError {
 
 /// Check that a value has its field's JSON type.
 fn check_type(f: &Field, v: &Value, path: &str) -> Result<(), SpecError> {
+    if let (Kind::Numbers, Some(list)) = (f.kind, v.as_array()) {
+        if let Some((k, e)) = list.iter().enumerate().find(|(_, e)| !e.is_number()) {
+            return Err(SpecError::new(
+                format!("{path}[{k}]"),
+                format!("must be a number ({}), got {}", f.unit, describe(e)),
+            ));
+        }
+    }
     let ok = match f.kind {
         Kind::Number => v.is_number(),
         Kind::Integer => v.is_u64(),
         Kind::Choice(c) => v.as_str().is_some_and(|s| c.contains(&s)),
         Kind::Bool => v.is_boolean(),
         Kind::Effects => v.as_array().is_some_and(|a| a.len() <= MAX_EFFECTS),
+        Kind::Numbers => v
+            .as_array()
+            .is_some_and(|a| (2..=MAX_LIST_NUMBERS).contains(&a.len())),
         Kind::Group => v.is_object(),
     };
     if ok {
@@ -241,6 +265,13 @@ fn check_type(f: &Field, v: &Value, path: &str) -> Result<(), SpecError> {
         Kind::Choice(_) => format!("must be {}", one_of(f)),
         Kind::Bool => "must be true or false".to_string(),
         Kind::Effects if v.is_array() => format!("may list at most {MAX_EFFECTS} effects"),
+        Kind::Numbers if v.is_array() => {
+            format!("must list 2 to {MAX_LIST_NUMBERS} numbers ({})", f.unit)
+        }
+        Kind::Numbers => format!(
+            "must be a list of numbers ({}) such as [20, 45.5, 80]",
+            f.unit
+        ),
         Kind::Effects => {
             "must be a list of effects such as [{\"name\": \"edge_debond\"}]".to_string()
         }

@@ -12,15 +12,18 @@ use crate::engine::config::{
     EffectPlan, GlassParams, InterfaceParams, InterfaceShape, Plan, PvbParams, Sizes, TestKind,
 };
 use crate::engine::effects::registry;
+use crate::engine::scenario::crack_layout;
 
 /// The validated plan of a read spec.
 pub(super) fn plan(input: &Input) -> Result<Plan, SpecError> {
     let sizes = sizes(input)?;
     let geometry = geometry(input, &sizes)?;
+    let crack_positions_mm = crack_positions(input, &sizes, geometry.length_mm)?;
     let plan = Plan {
         test: input.test,
-        n50: fragment_count(input, &sizes)?,
+        n50: fragment_count(input, &sizes, crack_positions_mm.as_deref())?,
         cracks: input.choice("cracks"),
+        crack_positions_mm,
         adhesion: input.choice("adhesion"),
         resolution: input.resolution,
         glass_model: input.choice("glass_model"),
@@ -161,8 +164,88 @@ fn geometry(input: &Input, sizes: &Sizes) -> Result<Geometry, SpecError> {
     })
 }
 
-/// N50, with MTCT fragments (50 / sqrt(N50) mm) at least two glass disks long.
-fn fragment_count(input: &Input, sizes: &Sizes) -> Result<f64, SpecError> {
+/// Explicit MTCT crack positions of the top sheet (`crack_positions_mm`, read only for MTCT),
+/// each finite, strictly increasing, and every fragment, the end ones included, at least
+/// `crack_layout::MIN_FRAGMENT_RADII` glass disk radii (two disk diameters) long. Why two
+/// diameters: each fragment is tiled by n = round(l / 2 r) disks of radius l / (2 n), so from two
+/// disks on the tiled radius stays within 25 % of the nominal one (the interface row's bond
+/// areas and the glass-contact columns are those of the rest of the specimen) and every
+/// fragment has crack-face columns of its own at both cracks; shorter fragments would be one
+/// disk whose radius is half the fragment. It is the same floor as for `n50` (the equal
+/// layout's fragments, and its dropping of cracks near the ends).
+fn crack_positions(
+    input: &Input,
+    sizes: &Sizes,
+    length_mm: f64,
+) -> Result<Option<Vec<f64>>, SpecError> {
+    const F: &str = "crack_positions_mm";
+    let Some(x) = input.nums(F) else {
+        return Ok(None);
+    };
+    let m = crack_layout::margin_mm(sizes.glass_r_mm);
+    let at = |k: usize, message: String| SpecError::new(format!("{F}[{k}]"), message);
+    for (k, &v) in x.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(at(k, format!("must be a finite number, got {}", num(v))));
+        }
+        if v < m || v > length_mm - m {
+            return Err(at(
+                k,
+                format!(
+                    "must lie in [{}, {}] mm (4 glass disk radii, {} mm, inside the {} mm specimen), got {}",
+                    num(m),
+                    num(length_mm - m),
+                    num(m),
+                    num(length_mm),
+                    num(v)
+                ),
+            ));
+        }
+        let Some(&prev) = k.checked_sub(1).map(|j| &x[j]) else {
+            continue;
+        };
+        if v <= prev {
+            return Err(at(
+                k,
+                format!(
+                    "must be greater than {F}[{}] = {} (positions strictly increasing), got {}",
+                    k - 1,
+                    num(prev),
+                    num(v)
+                ),
+            ));
+        }
+        if v - prev < m {
+            return Err(at(
+                k,
+                format!(
+                    "is {} mm from {F}[{}] = {}: neighbouring cracks must be at least 4 glass disk radii ({} mm) apart",
+                    num(v - prev),
+                    k - 1,
+                    num(prev),
+                    num(m)
+                ),
+            ));
+        }
+    }
+    Ok(Some(x))
+}
+
+/// Relative tolerance within which a given `n50` must agree with the N50 of the given crack
+/// positions (a spec may state both; they describe one specimen).
+pub const N50_AGREEMENT: f64 = 0.01;
+
+/// N50: from explicit crack positions (`crack_layout::n50_of`, within the field's bounds and
+/// agreeing with a given `n50`), else the field, with MTCT fragments (50 / sqrt(N50) mm) at
+/// least two glass disks long.
+fn fragment_count(
+    input: &Input,
+    sizes: &Sizes,
+    positions: Option<&[f64]>,
+) -> Result<f64, SpecError> {
+    if let Some(x) = positions {
+        return derived_n50(input, x);
+    }
     let n50 = input.num("n50")?;
     let fragment_mm = 50.0 / n50.sqrt();
     let shortest_mm = 4.0 * sizes.glass_r_mm;
@@ -174,6 +257,42 @@ fn fragment_count(input: &Input, sizes: &Sizes) -> Result<f64, SpecError> {
                 num(shortest_mm)
             ),
         ));
+    }
+    Ok(n50)
+}
+
+/// The N50 of explicit crack positions (read as at least two, checked by `crack_positions`).
+fn derived_n50(input: &Input, x: &[f64]) -> Result<f64, SpecError> {
+    let spacing = crack_layout::mean_spacing_mm(x).unwrap_or(f64::NAN);
+    let n50 = crack_layout::n50_of(x).unwrap_or(f64::NAN);
+    let b = super::fields::field("n50")
+        .and_then(|f| f.bounds)
+        .expect("n50 has bounds");
+    if !b.contains(n50) {
+        return Err(SpecError::new(
+            "crack_positions_mm",
+            format!(
+                "the mean crack spacing {} mm gives N50 = (50 / spacing)^2 = {}, outside n50's bounds ({})",
+                num(spacing),
+                num(n50),
+                b.describe("-")
+            ),
+        ));
+    }
+    if input.given("n50") {
+        let given = input.num("n50")?;
+        if (given - n50).abs() > N50_AGREEMENT * n50 {
+            return Err(SpecError::new(
+                "n50",
+                format!(
+                    "n50 = {} disagrees with crack_positions_mm, whose mean crack spacing {} mm gives N50 = (50 / spacing)^2 = {}; leave n50 out (it is derived) or give one within {} % of it",
+                    num(given),
+                    num(spacing),
+                    num(n50),
+                    num(100.0 * N50_AGREEMENT)
+                ),
+            ));
+        }
     }
     Ok(n50)
 }

@@ -1,6 +1,7 @@
 //! Scenarios: a validated plan becomes a world plus the rule that turns grip force and
 //! displacement into stress and strain.
 
+pub mod crack_layout;
 pub mod elastic_probe;
 pub mod glass_wall;
 pub mod laminate;
