@@ -527,3 +527,92 @@ fn calibrated_adhesion_never_bridges_a_crack_through_one_pvb_disk() {
         }
     }
 }
+
+/// A run's result without its wall-clock times (the only fields that differ between two runs of
+/// one plan).
+fn timeless(mut r: fraglam::engine::RunResult) -> fraglam::engine::RunResult {
+    r.diagnostics.wall_time_s = 0.0;
+    r.diagnostics.setup_time_s = 0.0;
+    r
+}
+
+fn run_spec(spec: &serde_json::Value) -> fraglam::engine::RunResult {
+    let plan = fraglam::input::parse_spec(spec).unwrap_or_else(|e| panic!("{spec}: {e}"));
+    timeless(fraglam::engine::run(&plan, &mut fraglam::engine::Silent).expect("run"))
+}
+
+/// `crack_positions_mm` equal to the equally spaced layout of N50 45 (written to JSON text and
+/// read back, as a user would send it) gives the equal specimen's result bit for bit (coarse,
+/// aligned, to 1 mm); the fragments tile the specimen and number the cracks + 1.
+#[test]
+fn explicit_equally_spaced_cracks_give_the_equal_run_bit_for_bit() {
+    use fraglam::engine::scenario::crack_layout;
+    let base = serde_json::json!({"test": "mtct", "resolution": "coarse", "displacement_mm": 1.0,
+                                  "snapshots": 1});
+    let plan = fraglam::input::parse_spec(&base).unwrap();
+    let [bottom, top] = crack_layout::of_plan(&plan);
+    assert_eq!(bottom, top);
+    let frags = crack_layout::fragment_lengths_mm(&top, plan.length_mm);
+    assert_eq!(frags.len(), top.len() + 1);
+    assert!((frags.iter().sum::<f64>() - plan.length_mm).abs() < 1e-12);
+    let text = serde_json::to_string(&top).unwrap();
+    let mut explicit = base.clone();
+    explicit["crack_positions_mm"] = serde_json::from_str(&text).unwrap();
+    let p2 = fraglam::input::parse_spec(&explicit).unwrap();
+    assert_eq!(crack_layout::of_plan(&p2), [top.clone(), top]);
+    assert!(
+        (p2.n50 / 45.0 - 1.0).abs() < 1e-12,
+        "derived N50 {}",
+        p2.n50
+    );
+    assert_eq!(run_spec(&base), run_spec(&explicit));
+}
+
+/// Unequal fragments with the same count and N50 (same first and last crack, spacings
+/// alternating 0.5 l and 1.5 l instead of l; coarse, N50 10, offset) change the initial modulus
+/// the way the overlap shear lag says. With rigid glass the load passes from sheet to sheet by
+/// shear of the interlayer over the overlaps of top and bottom fragments, half a top fragment
+/// each (the bottom cracks sit at the midpoints), a spring of stiffness G b (l_k / 2) / t_i in
+/// series with the next: the compliance goes as sum 1 / l_k, which for a given sum of l_k is
+/// least for equal l_k (Jensen). Alternating 0.5 l, 1.5 l: mean(1 / l_k) = 4 / (3 l), so the
+/// overlap part of the compliance is 4/3 of the equal one's, and the crack-line part (equal in
+/// both) brings the E0 ratio between 0.75 and 1. Asserted: finite, and the ratio in
+/// [0.70, 0.92] (the model's range widened by the E0 scatter between packings, a few per cent).
+/// Measured: 315 and 249 MPa, ratio 0.79. With aligned cracks (no overlaps: each crack's
+/// compliance does not depend on its neighbours' distance) the same change moved E0 by +4 %,
+/// within the packing scatter.
+#[test]
+fn unequal_offset_fragments_lower_e0_as_the_overlap_shear_lag_says() {
+    let l = 50.0 / 10f64.sqrt();
+    let equal: Vec<f64> = (-3..=3).map(|k| 62.5 + k as f64 * l).collect();
+    let mut unequal = vec![equal[0]];
+    for k in 0..6 {
+        let spacing = if k % 2 == 0 { 0.5 * l } else { 1.5 * l };
+        unequal.push(unequal[k] + spacing);
+    }
+    unequal[6] = equal[6];
+    let spec = |x: &[f64]| {
+        serde_json::json!({"test": "mtct", "resolution": "coarse", "cracks": "offset",
+                           "displacement_mm": 1.5, "snapshots": 0, "crack_positions_mm": x})
+    };
+    let (pe, pu) = (
+        fraglam::input::parse_spec(&spec(&equal)).unwrap(),
+        fraglam::input::parse_spec(&spec(&unequal)).unwrap(),
+    );
+    assert!((pe.n50 / pu.n50 - 1.0).abs() < 1e-12, "same N50");
+    let [be, te] = fraglam::engine::scenario::crack_layout::of_plan(&pe);
+    let [bu, tu] = fraglam::engine::scenario::crack_layout::of_plan(&pu);
+    assert_eq!(
+        (be.len(), te.len()),
+        (bu.len(), tu.len()),
+        "same crack count"
+    );
+    let e_eq = run_spec(&spec(&equal)).metrics.initial_modulus_mpa;
+    let e_un = run_spec(&spec(&unequal)).metrics.initial_modulus_mpa;
+    assert!(e_eq.is_finite() && e_un.is_finite() && e_eq > 0.0);
+    let ratio = e_un / e_eq;
+    assert!(
+        (0.70..=0.92).contains(&ratio),
+        "E0 unequal {e_un:.1} / equal {e_eq:.1} MPa = {ratio:.3}"
+    );
+}

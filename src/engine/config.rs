@@ -279,24 +279,97 @@ impl Plan {
         self.effects.iter().any(|e| e.name == name)
     }
 
-    /// A rough upper estimate of the number of particles, used to reject absurd sizes:
-    /// PVB area / (pi r_min^2) plus the glass disks (a row per sheet for rigid fragments, a
-    /// hexagonal block of cell area 2 sqrt(3) r^2 per disk for bonded glass).
+    /// The crack positions (mm from the left end) of the bottom and top glass sheets: TCT one
+    /// aligned crack at `crack_x_mm`, MTCT `scenario::crack_layout`; none for UT.
+    pub fn crack_positions_by_sheet(&self) -> [Vec<f64>; 2] {
+        match self.test {
+            TestKind::Ut => [vec![], vec![]],
+            TestKind::Tct => [vec![self.crack_x_mm], vec![self.crack_x_mm]],
+            TestKind::Mtct => crate::engine::scenario::crack_layout::of_plan(self),
+        }
+    }
+
+    /// An upper estimate of the number of particles without building the specimen (the input's
+    /// particle limit and the service's admission use it):
+    /// - PVB: (1 - porosity) A / (pi r_min^2), A the area the packing fills: L w (UT), L t_i
+    ///   (smooth wall), or with the bumpy interface the band between the interface rows' disk
+    ///   centres less the glass half-disks in it, L (t_i + (2 - pi / 2) r_g); r_min instead of
+    ///   the mean radius makes it an upper bound (coarse: the real PVB count is 0.75 of it);
+    /// - glass disks: as the builder lays them out (`laminate::glass_disk_count`, exact);
+    /// - smooth-wall anchors: one per first-layer PVB disk on each of the two faces, at most
+    ///   L / (2 r_min) per face (disks side by side).
     pub fn estimated_particles(&self) -> f64 {
+        use crate::engine::scenario::laminate::{default_face, glass_disk_count, GlassFace};
         let r = self.sizes.pvb_r_min_mm;
-        let pvb_area = match self.test {
-            TestKind::Ut => self.length_mm * self.width_mm,
-            _ => self.length_mm * self.interlayer_mm,
-        };
-        let pvb = pvb_area / (std::f64::consts::PI * r * r);
-        let glass = match (self.test, self.glass_model) {
-            (TestKind::Ut, _) => 0.0,
-            (_, GlassModel::Rigid) => 2.0 * self.length_mm / (2.0 * self.sizes.glass_r_mm),
-            (_, GlassModel::Bonded) => {
-                let g = self.sizes.glass_r_mm;
-                2.0 * self.length_mm * self.glass_mm / (2.0 * 3f64.sqrt() * g * g)
+        let fill = (1.0 - self.pvb.porosity) / (std::f64::consts::PI * r * r);
+        if self.test == TestKind::Ut {
+            return fill * self.length_mm * self.width_mm;
+        }
+        let face = default_face(self);
+        let band_mm = match face {
+            GlassFace::Smooth => self.interlayer_mm,
+            GlassFace::Bumpy => {
+                self.interlayer_mm + (2.0 - std::f64::consts::FRAC_PI_2) * self.sizes.glass_r_mm
             }
         };
-        pvb + glass
+        let pvb = fill * self.length_mm * band_mm;
+        let glass = glass_disk_count(self, &self.crack_positions_by_sheet(), face) as f64;
+        let anchors = match face {
+            GlassFace::Smooth => 2.0 * self.length_mm / (2.0 * r),
+            GlassFace::Bumpy => 0.0,
+        };
+        pvb + glass + anchors
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::engine::scenario;
+    use crate::engine::world::Material;
+    use serde_json::json;
+
+    /// The particle estimate against built coarse specimens: the glass disks exactly, the whole
+    /// (PVB, glass, smooth-wall anchors) an upper bound within 1.5x (measured 1.10-1.30). The
+    /// former estimate (L t_i / pi r_min^2 plus one glass row per sheet) fell below the real
+    /// count: 0.90 of the smooth MTCT (no anchors counted), 0.95 of the bumpy one (no crack-face
+    /// columns).
+    #[test]
+    fn estimated_particles_bound_the_built_specimen() {
+        let unequal = [15.0, 23.0, 46.7, 54.6, 78.3, 86.2, 109.9];
+        let specs = [
+            json!({"test": "mtct"}),
+            json!({"test": "mtct", "cracks": "offset", "interface": {"shape": "smooth"}}),
+            json!({"test": "mtct", "adhesion": "shared_nodes", "interface": {"shape": "smooth"}}),
+            json!({"test": "mtct", "crack_positions_mm": unequal, "cracks": "offset"}),
+            json!({"test": "mtct", "glass_model": "bonded", "n50": 10}),
+            json!({"test": "mtct", "glass_model": "bonded", "interface": {"shape": "smooth"}}),
+            json!({"test": "tct", "interface": {"shape": "smooth"}}),
+            json!({"test": "tct"}),
+            json!({"test": "ut"}),
+        ];
+        for mut spec in specs {
+            spec["resolution"] = json!("coarse");
+            let plan = crate::input::parse_spec(&spec).unwrap();
+            let s = scenario::build(&plan, &|| false).unwrap();
+            let p = &s.world.particles;
+            let real = p.len() as f64;
+            let first_pvb = (0..p.len())
+                .find(|&k| p.material[k] == Material::Pvb)
+                .unwrap_or(p.len());
+            let face = scenario::laminate::default_face(&plan);
+            if plan.test != super::TestKind::Ut {
+                let count = scenario::laminate::glass_disk_count(
+                    &plan,
+                    &plan.crack_positions_by_sheet(),
+                    face,
+                );
+                assert_eq!(count, first_pvb, "{spec}: glass disks");
+            }
+            let est = plan.estimated_particles();
+            assert!(
+                est >= real && est <= 1.5 * real,
+                "{spec}: estimate {est:.0} for {real} particles"
+            );
+        }
     }
 }

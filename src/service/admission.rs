@@ -24,6 +24,7 @@
 //! Results already in the cache are counted too: the estimate is of the worst case.
 
 use super::error::ApiError;
+use crate::engine::scenario::crack_layout::fragment_lengths_mm;
 use crate::engine::MAX_STEPS;
 use crate::input::{Adhesion, GlassModel, InterfaceShape, Plan, Resolution, TestKind};
 use axum::http::StatusCode;
@@ -117,7 +118,8 @@ pub fn estimate_dt_critical_s(plan: &Plan) -> f64 {
     let pvb = reference
         * ms.sqrt()
         * (8.0 / plan.pvb.emod_mpa.max(1e-9)).sqrt().min(1.0)
-        * smooth_wall_dt_factor(plan);
+        * smooth_wall_dt_factor(plan)
+        * fragment_dt_factor(plan);
     match (plan.test, plan.glass_model) {
         (TestKind::Ut, _) | (_, GlassModel::Rigid) => pvb,
         (_, GlassModel::Bonded) => {
@@ -142,6 +144,36 @@ fn smooth_wall_dt_factor(plan: &Plan) -> f64 {
         (_, InterfaceShape::Smooth, Adhesion::Calibrated) => 0.68,
         (_, InterfaceShape::Smooth, Adhesion::SharedNodes) => 0.21,
     }
+}
+
+/// Fragment length of the table's MTCT reference plans (N50 45: 50 / sqrt(45) mm).
+const REF_FRAGMENT_MM: f64 = 7.453_559_924_999_299;
+
+/// Exponent of the short-fragment factor (`fragment_dt_factor`).
+const FRAGMENT_DT_EXPONENT: f64 = 0.18;
+
+/// Short free glass fragments lower the stable step (a rigid fragment's mass falls with its
+/// length, the stiffness of the bonds and contacts at its two cracks does not): the factor
+/// (l_min / 7.45 mm)^0.18, at most 1, with l_min the shortest free (interior) fragment of either
+/// sheet, equally spaced or explicit (`crack_positions_mm`). Measured stable steps against the
+/// N50 45 plan's, `fraglam run` at 0.05 mm, 2026-12-15 (engine physics.4): paper N50 150
+/// (4.08 mm) 0.898, N50 2500 (1 mm) 0.756, explicit 1 mm fragments 0.752, explicit 1 and 13.9 mm
+/// alternating 0.800; coarse explicit 1.5 mm 0.777 (bumpy), 0.787 (smooth). The exponent is the
+/// smallest round value below all of them (0.897 at 4.08 mm, 0.696 at 1 mm, 0.749 at 1.5 mm), so
+/// the estimate errs towards more steps.
+fn fragment_dt_factor(plan: &Plan) -> f64 {
+    if plan.test == TestKind::Ut {
+        return 1.0;
+    }
+    plan.crack_positions_by_sheet()
+        .iter()
+        .flat_map(|cracks| {
+            let f = fragment_lengths_mm(cracks, plan.length_mm);
+            let n = f.len();
+            f.into_iter().take(n.saturating_sub(1)).skip(1)
+        })
+        .map(|l| (l / REF_FRAGMENT_MM).powf(FRAGMENT_DT_EXPONENT).min(1.0))
+        .fold(1.0, f64::min)
 }
 
 /// Estimate the cost of one simulation.
@@ -308,6 +340,60 @@ mod tests {
                 "{adhesion}: {e:?}"
             );
         }
+    }
+
+    #[test]
+    fn short_fragments_shorten_the_estimated_step_as_measured() {
+        // dt_critical_s that `fraglam run` reported (to 0.05 mm): the estimate at or below it
+        // (more steps), within 15 % (bumpy) or 25 % (smooth, whose own factor is a low end)
+        let ones: Vec<f64> = (0..124).map(|k| 1.0 + k as f64).collect();
+        let mut alternating = vec![2.87152060000561];
+        while let Some(&x) = alternating.last() {
+            let step = if alternating.len() % 2 == 1 {
+                1.0
+            } else {
+                13.907119849998598
+            };
+            if x + step > 124.0 {
+                break;
+            }
+            alternating.push(x + step);
+        }
+        let coarse: Vec<f64> = (0..82).map(|k| 1.5 + 1.5 * k as f64).collect();
+        for (spec, measured, slack) in [
+            (json!({"test": "mtct", "n50": 150}), 7.778e-6, 0.85),
+            (json!({"test": "mtct", "n50": 2500}), 6.549e-6, 0.85),
+            (
+                json!({"test": "mtct", "crack_positions_mm": ones}),
+                6.514e-6,
+                0.85,
+            ),
+            (
+                json!({"test": "mtct", "crack_positions_mm": alternating}),
+                6.929e-6,
+                0.85,
+            ),
+            (
+                json!({"test": "mtct", "resolution": "coarse", "crack_positions_mm": coarse}),
+                7.118e-6,
+                0.85,
+            ),
+            (
+                json!({"test": "mtct", "resolution": "coarse", "crack_positions_mm": coarse,
+                    "interface": {"shape": "smooth"}}),
+                5.870e-6,
+                0.75,
+            ),
+        ] {
+            let dt = estimate_dt_critical_s(&plan(spec.clone()));
+            assert!(
+                dt <= measured && dt >= slack * measured,
+                "{spec}: {dt:.4e} vs measured {measured:.4e}"
+            );
+        }
+        // long fragments do not lengthen it beyond the table's
+        let n10 = estimate_dt_critical_s(&plan(json!({"test": "mtct", "n50": 10})));
+        assert_eq!(n10, 8.658e-6);
     }
 
     #[test]

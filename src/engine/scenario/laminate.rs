@@ -250,9 +250,7 @@ fn fragment(plan: &Plan, w: &mut World, f: &Fragment, smooth: bool, glass: &mut 
     glass.face_rows.push(Vec::new());
     let mut index = vec![u32::MAX; sites.len()];
     for (s, site) in sites.iter().enumerate() {
-        let near_crack =
-            (f.crack_left && site.x - xa < 2.5 * rg) || (f.crack_right && xb - site.x < 2.5 * rg);
-        if rigid && (site.row != 0 || smooth) && !near_crack {
+        if !keeps_site(f, site.x, site.row, rg, rigid, smooth) {
             continue;
         }
         let k = w.particles.push(
@@ -280,6 +278,62 @@ fn fragment(plan: &Plan, w: &mut World, f: &Fragment, smooth: bool, glass: &mut 
             glass.lattice_pairs.push((index[a], index[b], rg, 2.0 * rg));
         }
     }
+}
+
+/// Whether a fragment keeps its lattice site (abscissa `x`, hexagonal row `row`, tiled disk
+/// radius `rg`) as a glass disk: bonded glass keeps every site; a rigid fragment keeps its
+/// interface row (not with a smooth face, whose anchors come with the bonds) and the crack-face
+/// columns, the sites within 2.5 r of a crack (for the optional glass-glass contact).
+fn keeps_site(f: &Fragment, x: f64, row: usize, rg: f64, rigid: bool, smooth: bool) -> bool {
+    let near_crack =
+        (f.crack_left && x - f.xa < 2.5 * rg) || (f.crack_right && f.xb - x < 2.5 * rg);
+    !rigid || (row == 0 && !smooth) || near_crack
+}
+
+/// The number of glass disks `build_with` lays out for cracks `cracks[sheet]` (sorted, mm) and
+/// the interface `face`, without laying them out (wall anchors not included; admission and the
+/// particle limit count them without building the specimen). Per fragment of length l:
+/// n = round(l / 2 r) columns of radius r = l / 2 n, `hex::rows_for` rows, even rows n sites,
+/// odd rows max(n - 1, 1) (`hex::block`). Bonded glass keeps them all; a rigid fragment keeps
+/// its interface row (bumpy) and, per row, the first site next to a left crack and the last
+/// next to a right crack (`keeps_site`: the site at r, or 2r in an odd row, from the crack lies
+/// within 2.5 r, the next one at 3r or 4r does not). Exact: a unit test compares it with built
+/// specimens.
+pub fn glass_disk_count(plan: &Plan, cracks: &[Vec<f64>; 2], face: GlassFace) -> usize {
+    let rigid = plan.glass_model == GlassModel::Rigid;
+    let smooth = face == GlassFace::Smooth;
+    let mut total = 0usize;
+    for sheet in cracks {
+        let mut cuts = sheet.clone();
+        cuts.sort_by(f64::total_cmp);
+        let mut edges = vec![0.0];
+        edges.extend(cuts.iter().copied());
+        edges.push(plan.length_mm);
+        let nfrag = edges.len() - 1;
+        for f in 0..nfrag {
+            let len = edges[f + 1] - edges[f];
+            let ncol = ((len / (2.0 * plan.sizes.glass_r_mm)).round() as usize).max(1);
+            let rg = len / (2.0 * ncol as f64);
+            let rows = hex::rows_for(plan.glass_mm, rg);
+            let odd_cols = ncol.saturating_sub(1).max(1);
+            total += if !rigid {
+                rows.div_ceil(2) * ncol + (rows / 2) * odd_cols
+            } else {
+                let ends = |cols: usize| match (f > 0, f < nfrag - 1) {
+                    (true, true) => cols.min(2),
+                    (false, false) => 0,
+                    _ => 1,
+                };
+                // row 0: all of it (bumpy) or its crack-face sites; the other rows: those
+                let row0 = if smooth { ends(ncol) } else { ncol };
+                let others: usize = (1..rows)
+                    .map(|row| ends(if row % 2 == 1 { odd_cols } else { ncol }))
+                    .sum();
+                row0 + others
+            };
+        }
+    }
+    total
 }
 
 /// Pack the PVB between the two flat faces (smooth) or between the interface rows (bumpy: the
