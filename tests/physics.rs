@@ -579,8 +579,8 @@ fn explicit_equally_spaced_cracks_give_the_equal_run_bit_for_bit() {
 /// both) brings the E0 ratio between 0.75 and 1. Asserted: finite, and the ratio in
 /// [0.70, 0.92] (the model's range widened by the E0 scatter between packings, a few per cent).
 /// Measured: 315 and 249 MPa, ratio 0.79. With aligned cracks (no overlaps: each crack's
-/// compliance does not depend on its neighbours' distance) the same change moved E0 by +4 %,
-/// within the packing scatter.
+/// compliance does not depend on its neighbours' distance) the same change moved E0 by +4 %
+/// (one seed; not told apart from the packing's scatter).
 #[test]
 fn unequal_offset_fragments_lower_e0_as_the_overlap_shear_lag_says() {
     let l = 50.0 / 10f64.sqrt();
