@@ -1,7 +1,9 @@
 //! Closed-form checks of the engine through its geometry and integrator (the laws alone are unit-
 //! tested next to their code): a single parallel bond's force, moment and shear response and its
 //! failure, frictional sliding at mu Fn, a hexagonal glass block in uniaxial tension recovering
-//! E and nu, and energy conservation without damping.
+//! E and nu, and energy conservation without damping; the MTCT crack layouts (explicit positions
+//! reproduce the equal specimen, unequal offset fragments change E0 as the overlap shear lag
+//! says) and the particle estimate against built specimens.
 
 use fraglam::engine::bond::{
     bond_section, with_inverse, BondCore, BondExt, BROKEN_TENSION, INTACT,
@@ -615,4 +617,49 @@ fn unequal_offset_fragments_lower_e0_as_the_overlap_shear_lag_says() {
         (0.70..=0.92).contains(&ratio),
         "E0 unequal {e_un:.1} / equal {e_eq:.1} MPa = {ratio:.3}"
     );
+}
+
+/// `Plan::estimated_particles` against built coarse specimens: the glass disks exactly, the whole
+/// (PVB, glass, smooth-wall anchors) an upper bound within 1.5x (measured 1.10-1.30). The
+/// former estimate (L t_i / pi r_min^2 plus one glass row per sheet) fell below the real
+/// count: 0.90 of the smooth MTCT (no anchors counted), 0.95 of the bumpy one (no crack-face
+/// columns).
+#[test]
+fn estimated_particles_bound_the_built_specimen() {
+    let unequal = [15.0, 23.0, 46.7, 54.6, 78.3, 86.2, 109.9];
+    let specs = [
+        serde_json::json!({"test": "mtct"}),
+        serde_json::json!({"test": "mtct", "cracks": "offset", "interface": {"shape": "smooth"}}),
+        serde_json::json!({"test": "mtct", "adhesion": "shared_nodes", "interface": {"shape": "smooth"}}),
+        serde_json::json!({"test": "mtct", "crack_positions_mm": unequal, "cracks": "offset"}),
+        serde_json::json!({"test": "mtct", "glass_model": "bonded", "n50": 10}),
+        serde_json::json!({"test": "mtct", "glass_model": "bonded", "interface": {"shape": "smooth"}}),
+        serde_json::json!({"test": "tct", "interface": {"shape": "smooth"}}),
+        serde_json::json!({"test": "tct"}),
+        serde_json::json!({"test": "ut"}),
+    ];
+    for mut spec in specs {
+        spec["resolution"] = serde_json::json!("coarse");
+        let plan = fraglam::input::parse_spec(&spec).unwrap();
+        let s = fraglam::engine::scenario::build(&plan, &|| false).unwrap();
+        let p = &s.world.particles;
+        let real = p.len() as f64;
+        let first_pvb = (0..p.len())
+            .find(|&k| p.material[k] == fraglam::engine::world::Material::Pvb)
+            .unwrap_or(p.len());
+        let face = fraglam::engine::scenario::laminate::default_face(&plan);
+        if plan.test != fraglam::input::TestKind::Ut {
+            let count = fraglam::engine::scenario::laminate::glass_disk_count(
+                &plan,
+                &plan.crack_positions_by_sheet(),
+                face,
+            );
+            assert_eq!(count, first_pvb, "{spec}: glass disks");
+        }
+        let est = plan.estimated_particles();
+        assert!(
+            est >= real && est <= 1.5 * real,
+            "{spec}: estimate {est:.0} for {real} particles"
+        );
+    }
 }
