@@ -466,7 +466,8 @@ pub fn parse_csv(text: &str) -> Result<Vec<Map<String, Value>>, SpecError> {
                 continue;
             }
             let v = match serde_json::from_str::<Value>(cell) {
-                Ok(v @ (Value::Number(_) | Value::Bool(_))) => v,
+                // a quoted `[20, 45, 70]` cell is a list-valued field (`crack_positions_mm`)
+                Ok(v @ (Value::Number(_) | Value::Bool(_) | Value::Array(_))) => v,
                 _ => Value::String(cell.to_string()),
             };
             row.insert(h.clone(), v);
@@ -634,6 +635,13 @@ mod tests {
             "an empty cell keeps the base"
         );
         assert_eq!(g.cases[0].group, g.cases[0].label.replace(", seed 1", ""));
+        let csv = "cracks,crack_positions_mm\noffset,\"[40, 60, 85]\"\n";
+        let g = expand(&json!({"table": csv, "base": {"test": "mtct"}})).unwrap();
+        assert_eq!(
+            g.cases[0].plan.crack_positions_mm.as_deref(),
+            Some(&[40.0, 60.0, 85.0][..]),
+            "a quoted list cell is a list"
+        );
     }
 
     #[test]
