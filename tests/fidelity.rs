@@ -68,7 +68,10 @@ fn coarse_pvb_packing_is_linear_isotropic_and_follows_kratio() {
 
 fn mtct_inputs(n50: f64, rigid: bool) -> ShearLagInputs {
     let p = parse_spec(&json!({"test": "mtct", "n50": n50})).unwrap();
-    ShearLagInputs::from_plan(&p, 5.0, rigid)
+    let mut i = ShearLagInputs::from_plan(&p, 5.0, rigid);
+    assert_eq!(i.interface_ks_n_mm3, 30.0, "Table 2");
+    i.interface_ks_n_mm3 = f64::INFINITY; // the perfect-bond closed forms
+    i
 }
 
 /// Shear lag, rigid glass: aligned E0 = E_p x coth(x), x = lambda l / 2, lambda = 2 sqrt(G/E_p)
@@ -271,4 +274,159 @@ fn smooth_wall_specimen_is_independent_of_the_glass_disk_radius() {
         "porosity {} against the band L x t_i",
         a.pvb_porosity
     );
+}
+
+/// Discretisation study of the MTCT initial modulus (issue 14): the PVB disk radii scaled by
+/// `FRAGLAM_STUDY_SCALES` (default "1,0.75,0.5"; 1 = paper resolution, radii [0.10, 0.13] mm),
+/// smooth wall, calibrated adhesion, seeds 1-3, N50 10 and 45, aligned and offset, 4 mm of grip
+/// travel (`FRAGLAM_STUDY_MM`; E0 before the first broken bond, at a strain of about 0.025) at
+/// 200 mm/s (`FRAGLAM_STUDY_SPEED`); also `FRAGLAM_STUDY_N50`, `_SEEDS`, `_CRACKS` (lists). Prints one line per run. Not run in CI (minutes):
+///
+///     cargo test --release --test fidelity -- --ignored pvb_refinement_study --nocapture
+#[test]
+#[ignore = "paper-resolution discretisation study, minutes; docs/fidelity.md section 7"]
+fn pvb_refinement_study() {
+    let env = |k: &str, d: &str| std::env::var(k).unwrap_or_else(|_| d.to_string());
+    let list =
+        |s: String| -> Vec<f64> { s.split(',').map(|v| v.trim().parse().unwrap()).collect() };
+    let scales = list(env("FRAGLAM_STUDY_SCALES", "1,0.75,0.5"));
+    let n50s = list(env("FRAGLAM_STUDY_N50", "10,45"));
+    let seeds = list(env("FRAGLAM_STUDY_SEEDS", "1,2,3"));
+    let cracks = env("FRAGLAM_STUDY_CRACKS", "aligned,offset");
+    let travel: f64 = env("FRAGLAM_STUDY_MM", "4").parse().unwrap();
+    let speed: f64 = env("FRAGLAM_STUDY_SPEED", "200").parse().unwrap();
+    for &scale in &scales {
+        for &n50 in &n50s {
+            for c in cracks.split(',') {
+                for &seed in &seeds {
+                    let spec = json!({"test": "mtct", "n50": n50, "cracks": c, "seed": seed as u64,
+                        "interface": {"shape": "smooth"}, "displacement_mm": travel, "speed_mm_s": speed, "snapshots": 0});
+                    let mut plan = parse_spec(&spec).expect("valid spec");
+                    plan.sizes.pvb_r_min_mm *= scale;
+                    plan.sizes.pvb_r_max_mm *= scale;
+                    let t0 = std::time::Instant::now();
+                    let r = fraglam::engine::run(&plan, &mut fraglam::engine::Silent).expect("run");
+                    println!(
+                        "STUDY scale {scale} n50 {n50} {c} seed {seed}: E0 {:.2} MPa ({}; {:.0} s)",
+                        r.metrics.initial_modulus_mpa,
+                        r.metrics.initial_modulus_criterion,
+                        t0.elapsed().as_secs_f64()
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The plane-stress continuum reference (`shear_lag::continuum`) beside the shear lag, for the
+/// default MTCT geometry and the paper packing's constants; and the same layer with the shear
+/// thickness of the DEM band, t - 2 r (the first-layer disk centres sit r from each face and the
+/// wall bond ties them to it directly), membrane E t kept, for the refinement levels of
+/// `pvb_refinement_study`. Prints tables (docs/fidelity.md, section 7):
+///
+///     cargo test --release --test fidelity -- --ignored continuum_reference_tables --nocapture
+#[test]
+#[ignore = "prints the continuum tables of docs/fidelity.md section 7 (about a minute)"]
+fn continuum_reference_tables() {
+    use fraglam::analysis::shear_lag::continuum::{solve, Cell};
+    let (e, g, t) = (4.73, 1.76, 0.76);
+    let cell = |l: f64, cracks| Cell {
+        fragment_mm: l,
+        interlayer_mm: t,
+        young_mpa: e,
+        shear_mpa: g,
+        interface_kn_n_mm3: 53.0,
+        interface_ks_n_mm3: 30.0,
+        gap_mm: 0.0,
+        cracks,
+    };
+    for n50 in [10.0, 45.0, 80.0, 115.0, 150.0] {
+        let l = 50.0 / f64::sqrt(n50);
+        let mut row = format!("N50 {n50}: l {l:.2}");
+        for cracks in [Cracks::Aligned, Cracks::Offset] {
+            let mut i = mtct_inputs(n50, true);
+            i.pvb_young_mpa = e;
+            let perfect = shear_lag_modulus_mpa(&i, g, cracks);
+            i.interface_ks_n_mm3 = 30.0;
+            let sl = shear_lag_modulus_mpa(&i, g, cracks);
+            let fe: Vec<f64> = [8, 16, 32]
+                .iter()
+                .map(|&ny| solve(&cell(l, cracks), ny).modulus_mpa)
+                .collect();
+            row += &format!(
+                " | {cracks:?}: shear lag {perfect:.1}, with interface {sl:.1}, FE ny 8/16/32 {:.1}/{:.1}/{:.1}",
+                fe[0], fe[1], fe[2]
+            );
+        }
+        println!("{row}");
+    }
+    // DEM band: shear thickness t - 2 r_mean (r_mean 0.115 mm x scale), membrane E t
+    for scale in [1.0, 0.75, 0.5, 0.0] {
+        let te = t - 2.0 * 0.115 * scale;
+        let mut row = format!("t_eff {te:.3} (scale {scale})");
+        for n50 in [10.0, 45.0] {
+            let l = 50.0 / f64::sqrt(n50);
+            let m: Vec<f64> = [Cracks::Aligned, Cracks::Offset]
+                .iter()
+                .map(|&c| {
+                    let mut k = cell(l, c);
+                    k.interlayer_mm = te;
+                    k.young_mpa = e * t / te;
+                    solve(&k, 16).modulus_mpa * te / t
+                })
+                .collect();
+            row += &format!(
+                " | N50 {n50}: aligned {:.1} offset {:.1} ratio {:.2}",
+                m[0],
+                m[1],
+                m[1] / m[0]
+            );
+        }
+        println!("{row}");
+    }
+    // sensitivity: crack gap and interface stiffness (N50 10)
+    for (gap, kmul) in [(0.1, 1.0), (0.25, 1.0), (0.0, 10.0), (0.0, 0.1)] {
+        let l = 50.0 / f64::sqrt(10.0);
+        let m: Vec<f64> = [Cracks::Aligned, Cracks::Offset]
+            .iter()
+            .map(|&c| {
+                let mut k = cell(l, c);
+                k.gap_mm = gap;
+                k.interface_kn_n_mm3 *= kmul;
+                k.interface_ks_n_mm3 *= kmul;
+                solve(&k, 16).modulus_mpa
+            })
+            .collect();
+        println!(
+            "N50 10 gap {gap} interface x{kmul}: aligned {:.1} offset {:.1} ratio {:.2}",
+            m[0],
+            m[1],
+            m[1] / m[0]
+        );
+    }
+}
+
+/// The shear-lag and continuum references read the packing constants from
+/// `shear_lag::PACKING_CONSTANTS`; re-measure them (seeds 1-3, the probe's default sample, as
+/// `fraglam packing-constants --resolution R --seeds 3`) and fail when a change of the packing
+/// defaults left the table stale (1 %: the table holds 3-digit means of deterministic runs).
+#[test]
+fn packing_constants_table_matches_a_fresh_probe() {
+    use fraglam::analysis::shear_lag::PACKING_CONSTANTS;
+    for c in PACKING_CONSTANTS {
+        let res = format!("{:?}", c.resolution).to_lowercase();
+        let plan = parse_spec(&json!({"test": "ut", "resolution": res})).unwrap();
+        assert_eq!(
+            (plan.sizes.pvb_r_min_mm, plan.sizes.pvb_r_max_mm),
+            (c.r_min_mm, c.r_max_mm),
+            "{res}: radii"
+        );
+        let m = elastic_probe::ensemble(&plan, &[1, 2, 3], &ProbeOptions::default());
+        for (name, table, fresh) in [("E", c.e_mpa, m.e_mpa.mean), ("G", c.g_mpa, m.g_mpa.mean)] {
+            assert!(
+                (fresh / table - 1.0).abs() < 0.01,
+                "{res}: {name} {fresh:.3} MPa measured, {table} in PACKING_CONSTANTS: update the table"
+            );
+        }
+    }
 }

@@ -5,11 +5,13 @@
 //!
 //! Per unit width (b = 1): glass plies 1 (bottom) and 2 (top) of axial stiffness A_g = E_g h_g,
 //! displacements u1, u2; interlayer of thickness t, membrane stiffness A_p = E_p t, mid-plane
-//! displacement w, each half sheared uniformly: shear flow on ply k, q_k = k_s (w - u_k) with
-//! k_s = 2 G / t. Equilibrium:
+//! displacement w, each half sheared uniformly and bonded to its ply by the interface (shear
+//! stiffness per area k_i, Table 2's 30 N/mm^3 for calibrated adhesion, infinite for shared
+//! nodes): shear flow on ply k, q_k = k_s (w - u_k) with the half-layer and the interface in
+//! series, k_s = 1 / (t / (2 G) + 1 / k_i) (= 2 G / t for a perfect bond). Equilibrium:
 //!   A_g u1'' + k_s (w - u1) = 0,   A_g u2'' + k_s (w - u2) = 0,   A_p w'' = k_s (2w - u1 - u2)
-//! Modes: d = u2 - u1 with d'' = mu^2 d, mu^2 = 2G / (A_g t); s = w - (u1 + u2)/2 with
-//! s'' = lambda^2 s, lambda^2 = (2G / t) (2 / A_p + 1 / A_g); the force
+//! Modes: d = u2 - u1 with d'' = mu^2 d, mu^2 = k_s / A_g; s = w - (u1 + u2)/2 with
+//! s'' = lambda^2 s, lambda^2 = k_s (2 / A_p + 1 / A_g); the force
 //! N = A_g (u1' + u2') + A_p w' is constant. A ply is free (A_g u' = 0) at its cracks. Both sheets are cracked with
 //! spacing l (fragment length, l = 50 / sqrt(N50) mm, the MTCT convention); the estimate is the
 //! periodic-cell response, sigma = N / t over the interlayer section (stress over b t_i), and
@@ -18,8 +20,8 @@
 //! Aligned cracks (both plies cracked at x = 0, l; u1 = u2 = u, d = 0): s = S sinh(lambda (x -
 //! l/2)), s' = w' = N / A_p at the cracks, so with T = tanh(lambda l / 2)
 //!   eps = N [2 T / (A_p lambda l) + 1 / (2 A_g)] / (1 + A_p / (2 A_g))
-//! Rigid glass (A_g -> inf, lambda^2 = 4G / (E_p t^2)): E0 = E_p (lambda l / 2) coth(lambda l / 2)
-//! (-> E_p for lambda l -> 0: bare PVB; -> l sqrt(G E_p) / t for long fragments).
+//! Rigid glass (A_g -> inf, lambda^2 = 2 k_s / (E_p t)): E0 = E_p (lambda l / 2) coth(lambda l / 2)
+//! (-> E_p for lambda l -> 0: bare PVB; -> l sqrt(k_s E_p / (2 t)) for long fragments).
 //!
 //! Offset cracks (top ply cracked at x = 0, bottom at a = l/2, alternating): the point symmetry
 //! of the segment [0, a] (rotation by pi with ply swap) gives d = D cosh(mu (x - a/2)),
@@ -27,16 +29,28 @@
 //! the top crack gives u2'(0) = 0. Solving for S (T_l = tanh(lambda a/2), T_m = tanh(mu a/2)):
 //!   S sinh(lambda a / 2) = N T_l / [A_p lambda + (2 A_g + A_p) mu T_l T_m]
 //!   eps = N / (2 A_g + A_p) [1 + 4 A_g S sinh(lambda a / 2) / (N a)]
-//! Rigid glass: E0 = E_p (lambda a / 2) coth(lambda a / 2) + G a^2 / t^2, i.e. the membrane term
-//! of cracks every a plus the lap-joint shear of each overlap (G b a / t) in series.
+//! Rigid glass: E0 = E_p (lambda a / 2) coth(lambda a / 2) + k_s a^2 / (2 t), i.e. the membrane
+//! term of cracks every a plus the lap-joint shear of each overlap (k_s / 2 = the through-thickness
+//! shear stiffness per area, G / t for a perfect bond).
 //! Long fragments (l -> inf) give the intact laminate, (2 A_g + A_p) / t, in both layouts.
+//!
+//! **Validity** (docs/fidelity.md, section 7): the membrane kinematics needs a decay length
+//! 1 / lambda long against t; with PVB's constants lambda t = 2 sqrt(G / E) ~ 1.2 (perfect bond),
+//! so at an aligned crack the strain is a 2D field at the crack corners, which the membrane
+//! misses: the plane-stress continuum of the same layer (`continuum`, finite elements) is 1.8x
+//! stiffer at an aligned crack (N50 10, Table 2 interface), and the lap shear of the offset
+//! layout, a uniform field, is what the 1D model gets right. `continuum` is therefore the
+//! reference the DEM converges to; the shear lag stays as the closed-form first-order estimate.
 //!
 //! `mtct_reference` evaluates both layouts for an MTCT plan with the packing's measured elastic
 //! constants (`PACKING_CONSTANTS`: `fraglam packing-constants --resolution R --seeds 3`,
 //! docs/fidelity.md section 1; E and G are exactly linear in the soft-bond modulus E*, so they
-//! are scaled by E* / 8 MPa). The table holds only the default micro-parameters (kratio 14,
+//! are scaled by E* / 8 MPa; `tests/fidelity.rs` re-measures them and fails when the table is
+//! stale). The table holds only the default micro-parameters (kratio 14,
 //! porosity 0.16, moment factor 1, the resolution's radii); other packings get no reference
 //! rather than a wrong one (measure them with `fraglam packing-constants`).
+
+pub mod continuum;
 
 use crate::input::{Cracks, GlassModel, Plan, Resolution};
 use serde::Serialize;
@@ -54,6 +68,8 @@ pub struct ShearLagInputs {
     pub glass_young_mpa: f64,
     /// Interlayer Young's modulus (membrane), MPa.
     pub pvb_young_mpa: f64,
+    /// Interface shear stiffness per area, N/mm^3 (`f64::INFINITY`: perfect bond).
+    pub interface_ks_n_mm3: f64,
 }
 
 impl ShearLagInputs {
@@ -70,7 +86,18 @@ impl ShearLagInputs {
                 plan.glass.young_mpa
             },
             pvb_young_mpa,
+            interface_ks_n_mm3: match plan.adhesion {
+                crate::input::Adhesion::Calibrated => plan.interface.ks_n_mm3,
+                // the pin adds 1 % of the interlayer's compliance: no separation
+                crate::input::Adhesion::SharedNodes => f64::INFINITY,
+            },
         }
+    }
+
+    /// Shear stiffness per area of one half-layer and its interface in series,
+    /// k_s = 1 / (t / (2 G) + 1 / k_i), N/mm^3.
+    pub fn half_layer_shear_n_mm3(&self, g_mpa: f64) -> f64 {
+        1.0 / (0.5 * self.interlayer_mm / g_mpa + 1.0 / self.interface_ks_n_mm3)
     }
 }
 
@@ -174,10 +201,11 @@ pub fn shear_lag_modulus_mpa(inp: &ShearLagInputs, g_mpa: f64, cracks: Cracks) -
     let l = inp.fragment_mm;
     let rigid = !inp.glass_young_mpa.is_finite();
     let ag = inp.glass_young_mpa * inp.glass_mm;
+    let ks = inp.half_layer_shear_n_mm3(g_mpa);
     let lambda = if rigid {
-        (4.0 * g_mpa / (ap * t)).sqrt()
+        (2.0 * ks / ap).sqrt()
     } else {
-        (2.0 * g_mpa / t * (2.0 / ap + 1.0 / ag)).sqrt()
+        (ks * (2.0 / ap + 1.0 / ag)).sqrt()
     };
     match (cracks, rigid) {
         (Cracks::Aligned, true) => inp.pvb_young_mpa * x_coth(0.5 * lambda * l),
@@ -189,11 +217,11 @@ pub fn shear_lag_modulus_mpa(inp: &ShearLagInputs, g_mpa: f64, cracks: Cracks) -
         }
         (Cracks::Offset, true) => {
             let a = 0.5 * l;
-            inp.pvb_young_mpa * x_coth(0.5 * lambda * a) + g_mpa * a * a / (t * t)
+            inp.pvb_young_mpa * x_coth(0.5 * lambda * a) + 0.5 * ks * a * a / t
         }
         (Cracks::Offset, false) => {
             let a = 0.5 * l;
-            let mu = (2.0 * g_mpa / (ag * t)).sqrt();
+            let mu = (ks / ag).sqrt();
             let (tl, tm) = ((0.5 * lambda * a).tanh(), (0.5 * mu * a).tanh());
             // S sinh(lambda a/2) / N
             let s_per_n = tl / (ap * lambda + (2.0 * ag + ap) * mu * tl * tm);
@@ -214,6 +242,7 @@ mod tests {
             glass_mm: 3.0,
             glass_young_mpa: eg,
             pvb_young_mpa: 5.0,
+            interface_ks_n_mm3: f64::INFINITY,
         }
     }
 
@@ -229,7 +258,11 @@ mod tests {
         );
         assert!((r.ratio - r.offset_mpa / r.aligned_mpa).abs() < 1e-12 && r.rigid_glass);
         // E and G are linear in E*: doubling it doubles both moduli, keeps the ratio
-        let p2 = plan(serde_json::json!({"test": "mtct", "n50": 10, "pvb": {"emod_mpa": 16}}));
+        // (the interface, in series, scales with them)
+        let p2 = plan(
+            serde_json::json!({"test": "mtct", "n50": 10, "pvb": {"emod_mpa": 16},
+            "interface": {"ks_n_mm3": 60}}),
+        );
         let r2 = mtct_reference(&p2).unwrap();
         assert!((r2.aligned_mpa / r.aligned_mpa - 2.0).abs() < 1e-9);
         assert!((r2.ratio - r.ratio).abs() < 1e-9);
@@ -241,6 +274,30 @@ mod tests {
         assert!(mtct_reference(&plan(serde_json::json!({"test": "tct"}))).is_none());
         let b = plan(serde_json::json!({"test": "mtct", "glass_model": "bonded"}));
         assert!(!mtct_reference(&b).unwrap().rigid_glass);
+    }
+
+    /// The interface in series with each half-layer: k_s = 1 / (t / (2G) + 1 / k_i); rigid glass,
+    /// long offset fragments: the lap shear a^2 / (t (t / G + 2 / k_i)) dominates; an infinitely
+    /// stiff interface is the perfect bond; a compliant one softens both layouts.
+    #[test]
+    fn interface_compliance_in_series_with_the_half_layers() {
+        let (g, t, ki) = (1.76, 0.76, 30.0);
+        let mut i = inp(400.0, f64::INFINITY);
+        let perfect = shear_lag_modulus_mpa(&i, g, Cracks::Offset);
+        i.interface_ks_n_mm3 = ki;
+        assert!((i.half_layer_shear_n_mm3(g) - 1.0 / (t / (2.0 * g) + 1.0 / ki)).abs() < 1e-12);
+        let off = shear_lag_modulus_mpa(&i, g, Cracks::Offset);
+        let lap = 200.0f64.powi(2) / (t * (t / g + 2.0 / ki));
+        assert!((off / lap - 1.0).abs() < 0.01, "{off} vs {lap}");
+        assert!(off < perfect);
+        i.interface_ks_n_mm3 = 1e15;
+        assert!((shear_lag_modulus_mpa(&i, g, Cracks::Offset) / perfect - 1.0).abs() < 1e-9);
+        for cracks in [Cracks::Aligned, Cracks::Offset] {
+            let mut a = inp(15.8, 70_000.0);
+            let stiff = shear_lag_modulus_mpa(&a, g, cracks);
+            a.interface_ks_n_mm3 = ki;
+            assert!(shear_lag_modulus_mpa(&a, g, cracks) < stiff, "{cracks:?}");
+        }
     }
 
     #[test]
