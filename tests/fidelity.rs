@@ -384,6 +384,26 @@ fn continuum_reference_tables() {
         }
         println!("{row}");
     }
+    // shared nodes: the smooth wall's pin (100 E* / t_i per area, normal and shear) is nearly a
+    // perfect bond, whose crack corner has no mesh limit (E0 grows like ln(t / h))
+    let pin = 100.0 * 8.0 / t;
+    for n50 in [10.0, 150.0] {
+        let l = 50.0 / f64::sqrt(n50);
+        let mut row = format!("shared-node pin {pin:.0} N/mm^3, N50 {n50}:");
+        for ny in [16, 32, 64] {
+            let m: Vec<f64> = [Cracks::Aligned, Cracks::Offset]
+                .iter()
+                .map(|&c| {
+                    let mut k = cell(l, c);
+                    k.interface_kn_n_mm3 = pin;
+                    k.interface_ks_n_mm3 = pin;
+                    solve(&k, ny).modulus_mpa
+                })
+                .collect();
+            row += &format!(" ny {ny}: aligned {:.1} offset {:.1};", m[0], m[1]);
+        }
+        println!("{row}");
+    }
     // sensitivity: crack gap and interface stiffness (N50 10)
     for (gap, kmul) in [(0.1, 1.0), (0.25, 1.0), (0.0, 10.0), (0.0, 0.1)] {
         let l = 50.0 / f64::sqrt(10.0);

@@ -197,3 +197,35 @@ fn coarse_ensemble_modulus_does_not_depend_on_the_glass_disk_radius() {
         "glass disk radius 0.25 -> 0.5 mm: {small:.0} -> {big:.0} MPa"
     );
 }
+
+/// Issue 14 (docs/fidelity.md, section 7): at small strain (0.25 mm at 20 mm/s, before the
+/// soft bonds harden at the crack corners) the smooth-wall DEM aligned N50 10 modulus is the
+/// plane-stress continuum's with the packing's E, G and Table 2 (`shear_lag::continuum`), not the
+/// membrane shear lag's, which is about half of it. Coarse, seeds 1-2.
+#[test]
+fn coarse_smooth_aligned_modulus_meets_the_continuum_reference() {
+    use fraglam::analysis::shear_lag::{continuum, mtct_reference};
+    let spec = json!({"test": "mtct", "resolution": "coarse", "n50": 10, "cracks": "aligned",
+        "interface": {"shape": "smooth"}, "displacement_mm": 0.25, "speed_mm_s": 20, "snapshots": 0});
+    let plan = parse_spec(&spec).unwrap();
+    let fe = continuum::mtct_continuum(&plan, continuum::DEFAULT_NY).unwrap();
+    let sl = mtct_reference(&plan).unwrap();
+    let dem = (1..=2)
+        .map(|s| {
+            let mut v = spec.clone();
+            v["seed"] = json!(s);
+            sim(v).metrics.initial_modulus_mpa
+        })
+        .sum::<f64>()
+        / 2.0;
+    assert!(
+        (dem / fe.aligned_mpa - 1.0).abs() < 0.15,
+        "DEM {dem:.1} MPa vs continuum {:.1} MPa",
+        fe.aligned_mpa
+    );
+    assert!(
+        dem > 1.5 * sl.aligned_mpa,
+        "DEM {dem:.1} vs shear lag {:.1}",
+        sl.aligned_mpa
+    );
+}
