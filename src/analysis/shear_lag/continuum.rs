@@ -197,6 +197,9 @@ fn face_pieces(x: f64, dx: f64, crack0: f64, l: f64, gap: f64) -> Vec<(f64, f64)
 }
 
 /// The cell's E0 with `ny` elements across the thickness (square elements, rounded to fit l).
+///
+/// Over 80 lines: mesh, face springs, element loads, the matrix-free operator and the energy
+/// share the same index closures; split, they would pass the mesh and six arrays around.
 pub fn solve(cell: &Cell, ny: usize) -> Solution {
     let (l, t) = (cell.fragment_mm, cell.interlayer_mm);
     let nu = cell.young_mpa / (2.0 * cell.shear_mpa) - 1.0;
