@@ -398,6 +398,8 @@ pub static FIELDS: &[Field] = &[
     number("pvb.friction", "-", Num(0.5), range(0.0, 10.0), ALL,
         "contact friction coefficient once the bond is gone (not given in the paper)"),
     number("pvb.density_kg_m3", "kg/m^3", Num(1070.0), pos(1e5), ALL, "PVB density"),
+    number("pvb.radius_scale", "-", Num(1.0), range(0.25, 2.0), ALL,
+        "factor on the resolution's PVB particle radii (refinement studies: 0.5 gives about 4x the PVB particles and 2x the steps; docs/fidelity.md, section 7)"),
     number("pvb.porosity", "-", Num(0.16), range(0.10, 0.5), ALL,
         "target 2D porosity of the packing (not given in the paper)"),
     number("interface.kn_n_mm3", "N/mm^3", Num(53.0), pos(1e7), LAMINATES, "normal bond stiffness per area (pb_kn)"),
@@ -723,7 +725,7 @@ mod tests {
                 _ => keys.push(k.clone()),
             }
         }
-        // `sizes` is derived from `resolution` and `glass.disk_radius_mm`; `crack_positions_mm`
+        // `sizes` is derived from `resolution`, `pvb.radius_scale` and `glass.disk_radius_mm`; `crack_positions_mm`
         // is left out of the serialised plan when not given (cache keys keep their form)
         let explicit = super::super::parse_spec(
             &serde_json::json!({"test": "mtct", "crack_positions_mm": [40, 60, 80]}),
@@ -745,9 +747,11 @@ mod tests {
             );
         }
         for f in FIELDS.iter().filter(|f| f.kind != Kind::Group) {
-            // `glass_contact` is input sugar: it becomes an entry of `effects`
+            // `glass_contact` is input sugar: it becomes an entry of `effects`;
+            // `pvb.radius_scale` is folded into `sizes`
             assert!(
-                f.name == "glass_contact" || keys.iter().any(|k| k == f.name),
+                ["glass_contact", "pvb.radius_scale"].contains(&f.name)
+                    || keys.iter().any(|k| k == f.name),
                 "table row `{}` is not in the plan",
                 f.name
             );

@@ -102,6 +102,15 @@ mod tests {
     }
 
     #[test]
+    fn radius_scale_scales_the_pvb_radii_only() {
+        let p = parse_spec(&json!({"test": "mtct", "pvb": {"radius_scale": 0.5}})).unwrap();
+        assert_eq!((p.sizes.pvb_r_min_mm, p.sizes.pvb_r_max_mm), (0.05, 0.065));
+        assert_eq!(p.sizes.glass_r_mm, 0.25);
+        let e = parse_spec(&json!({"test": "mtct", "pvb": {"radius_scale": 0.1}})).unwrap_err();
+        assert_eq!(e.field, "pvb.radius_scale");
+    }
+
+    #[test]
     fn errors_name_the_field() {
         let e = parse_spec(&json!({"test": "mtct", "n50": -3})).unwrap_err();
         assert_eq!(e.field, "n50");

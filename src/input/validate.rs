@@ -68,12 +68,13 @@ fn check_interface(plan: &Plan) -> Result<(), SpecError> {
     Ok(())
 }
 
-/// Particle radii of the resolution and the glass disk radius.
+/// Particle radii of the resolution (times `pvb.radius_scale`) and the glass disk radius.
 fn sizes(input: &Input) -> Result<Sizes, SpecError> {
     let (pvb_r_min_mm, pvb_r_max_mm) = input.resolution.pvb_radii_mm();
+    let scale = input.num("pvb.radius_scale")?;
     Ok(Sizes {
-        pvb_r_min_mm,
-        pvb_r_max_mm,
+        pvb_r_min_mm: pvb_r_min_mm * scale,
+        pvb_r_max_mm: pvb_r_max_mm * scale,
         glass_r_mm: input.num("glass.disk_radius_mm")?,
     })
 }
