@@ -9,15 +9,101 @@
 //! the scatter of forces. A bond that breaks frees its pair for the contact list
 //! (`neighbours.rs::add_freed_pairs`). No allocation (the freed list keeps its capacity).
 
+#[cfg(target_arch = "x86_64")]
+use super::bond_simd;
 use super::kinematics::{centres, pair_kin_at, Centre, RunAcc, Split, BLOCK};
 use super::{Bonds, World};
-use crate::engine::bond::{self, parallel_bond, soft_bond, spring, LawOut};
+use crate::engine::bond::soft_bond::SoftLaw;
+use crate::engine::bond::{self, parallel_bond, soft_bond, spring, BondCore, BondExt, LawOut};
+
+/// What a kernel writes besides the forces: the freed pairs and the count of broken bonds.
+struct Broken<'a> {
+    freed: &'a mut Vec<(u32, u32)>,
+    count: u64,
+}
+
+impl Broken<'_> {
+    #[inline(always)]
+    fn push(&mut self, c: &BondCore) {
+        self.count += 1;
+        self.freed.push((c.i, c.j));
+    }
+}
+
+/// One soft bond that carries load, from its centre line `g`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn soft_one(
+    p: &mut Split,
+    acc: &mut RunAcc,
+    out: &mut Broken,
+    c: &BondCore,
+    e: &mut BondExt,
+    st: &mut u8,
+    g: &Centre,
+    dt: f64,
+    law: &SoftLaw,
+) {
+    let (i, j) = (c.i as usize, c.j as usize);
+    let k = pair_kin_at(p, i, j, g, e.arm_i, dt);
+    let o = soft_bond::update(c, e, *st, k.d - c.d0, k.dus, k.theta, law);
+    *st = o.state;
+    if bond::carries_load(o.state) {
+        acc.apply(p, i, j, &k, o.t, o.fs, o.m);
+    } else {
+        out.push(c);
+    }
+}
+
+/// One intact parallel bond, from its centre line `g`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn parallel_one(
+    p: &mut Split,
+    acc: &mut RunAcc,
+    out: &mut Broken,
+    c: &BondCore,
+    e: &mut BondExt,
+    st: &mut u8,
+    g: &Centre,
+    dt: f64,
+    mcf: f64,
+) {
+    let (i, j) = (c.i as usize, c.j as usize);
+    let k = pair_kin_at(p, i, j, g, e.arm_i, dt);
+    let o: LawOut = parallel_bond::update(c, e, k.d - c.d0, k.dus, k.theta, mcf);
+    *st = o.state;
+    if o.state == bond::INTACT {
+        acc.apply(p, i, j, &k, o.t, o.fs, o.m);
+    } else {
+        out.push(c);
+    }
+}
 
 impl World {
-    /// All bond forces of this step, added onto the force arrays.
+    /// All bond forces of this step, added onto the force arrays: the AVX2 kernels where the
+    /// CPU has them (`bond_simd.rs`, the same bits), else the scalar ones.
     pub(super) fn bond_forces(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd {
+            // SAFETY: `simd` is only set where the CPU reports AVX2 (`World::finalize`,
+            // `World::set_simd`)
+            unsafe { self.bond_forces_avx2() };
+            return;
+        }
         let mut acc = RunAcc::EMPTY;
         let broke = self.soft_bond_forces(&mut acc) + self.parallel_bond_forces(&mut acc);
+        acc.flush(&mut Split::new(&mut self.particles));
+        let broke = broke + self.spring_forces();
+        self.broken_count += broke;
+    }
+
+    /// `bond_forces` with the soft and parallel bonds four at a time in AVX2 vectors.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn bond_forces_avx2(&mut self) {
+        let mut acc = RunAcc::EMPTY;
+        let broke = self.soft_bond_forces_avx2(&mut acc) + self.parallel_bond_forces_avx2(&mut acc);
         acc.flush(&mut Split::new(&mut self.particles));
         let broke = broke + self.spring_forces();
         self.broken_count += broke;
@@ -30,7 +116,6 @@ impl World {
             return 0;
         };
         let dt = self.dt;
-        let mut broke = 0;
         let Bonds {
             core,
             ext,
@@ -38,30 +123,69 @@ impl World {
             soft,
             ..
         } = &mut self.bonds;
-        let (mut p, freed) = (Split::new(&mut self.particles), &mut self.freed);
+        let mut p = Split::new(&mut self.particles);
+        let mut out = Broken {
+            freed: &mut self.freed,
+            count: 0,
+        };
         let mut cen = [Centre::default(); BLOCK];
         for b0 in soft.clone().step_by(BLOCK) {
             let b1 = (b0 + BLOCK).min(soft.end);
             centres(&p, &core[b0..b1], &mut cen);
             for (b, g) in (b0..b1).zip(&cen) {
-                let st = state[b];
-                if !bond::carries_load(st) {
-                    continue;
-                }
-                let c = &core[b];
-                let (i, j) = (c.i as usize, c.j as usize);
-                let k = pair_kin_at(&p, i, j, g, ext[b].arm_i, dt);
-                let o = soft_bond::update(c, &mut ext[b], st, k.d - c.d0, k.dus, k.theta, &law);
-                state[b] = o.state;
-                if bond::carries_load(o.state) {
-                    acc.apply(&mut p, i, j, &k, o.t, o.fs, o.m);
-                } else {
-                    broke += 1;
-                    freed.push((c.i, c.j));
+                if bond::carries_load(state[b]) {
+                    let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
+                    soft_one(&mut p, acc, &mut out, c, e, st, g, dt, &law);
                 }
             }
         }
-        broke
+        out.count
+    }
+
+    /// `soft_bond_forces` four bonds at a time: blocks of four intact bonds in their elastic
+    /// branch in one vector (`bond_simd::soft4`), every other block bond by bond.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn soft_bond_forces_avx2(&mut self, acc: &mut RunAcc) -> u64 {
+        let Some(law) = self.soft_law else {
+            return 0;
+        };
+        let dt = self.dt;
+        let Bonds {
+            core,
+            ext,
+            state,
+            soft,
+            ..
+        } = &mut self.bonds;
+        let mut p = Split::new(&mut self.particles);
+        let mut out = Broken {
+            freed: &mut self.freed,
+            count: 0,
+        };
+        let mut lanes = bond_simd::Lanes::default();
+        for b0 in soft.clone().step_by(4) {
+            let b1 = (b0 + 4).min(soft.end);
+            let intact = state[b0..b1].iter().all(|&s| s == bond::INTACT);
+            if intact && bond_simd::soft4(&p, &core[b0..b1], &ext[b0..b1], dt, &law, &mut lanes) {
+                for (l, b) in (b0..b1).enumerate() {
+                    let c = &core[b];
+                    ext[b].fs = lanes.fs[l];
+                    let k = lanes.kin(l);
+                    let (t, fs, m) = (lanes.t[l], lanes.fs[l], lanes.m[l]);
+                    acc.apply(&mut p, c.i as usize, c.j as usize, &k, t, fs, m);
+                }
+                continue;
+            }
+            for b in b0..b1 {
+                if bond::carries_load(state[b]) {
+                    let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
+                    let g = Centre::of(&p, c.i as usize, c.j as usize);
+                    soft_one(&mut p, acc, &mut out, c, e, st, &g, dt, &law);
+                }
+            }
+        }
+        out.count
     }
 
     /// Parallel bonds (brittle: intact or broken).
@@ -69,7 +193,6 @@ impl World {
     fn parallel_bond_forces(&mut self, acc: &mut RunAcc) -> u64 {
         let dt = self.dt;
         let mcf = self.parallel_moment_factor;
-        let mut broke = 0;
         let Bonds {
             core,
             ext,
@@ -77,30 +200,68 @@ impl World {
             parallel,
             ..
         } = &mut self.bonds;
-        let (mut p, freed) = (Split::new(&mut self.particles), &mut self.freed);
+        let mut p = Split::new(&mut self.particles);
+        let mut out = Broken {
+            freed: &mut self.freed,
+            count: 0,
+        };
         let mut cen = [Centre::default(); BLOCK];
         for b0 in parallel.clone().step_by(BLOCK) {
             let b1 = (b0 + BLOCK).min(parallel.end);
             centres(&p, &core[b0..b1], &mut cen);
             for (b, g) in (b0..b1).zip(&cen) {
-                if state[b] != bond::INTACT {
-                    continue;
-                }
-                let c = &core[b];
-                let (i, j) = (c.i as usize, c.j as usize);
-                let k = pair_kin_at(&p, i, j, g, ext[b].arm_i, dt);
-                let o: LawOut =
-                    parallel_bond::update(c, &mut ext[b], k.d - c.d0, k.dus, k.theta, mcf);
-                state[b] = o.state;
-                if o.state == bond::INTACT {
-                    acc.apply(&mut p, i, j, &k, o.t, o.fs, o.m);
-                } else {
-                    broke += 1;
-                    freed.push((c.i, c.j));
+                if state[b] == bond::INTACT {
+                    let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
+                    parallel_one(&mut p, acc, &mut out, c, e, st, g, dt, mcf);
                 }
             }
         }
-        broke
+        out.count
+    }
+
+    /// `parallel_bond_forces` four bonds at a time (`bond_simd::parallel4`), every block with a
+    /// broken or failing bond bond by bond.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn parallel_bond_forces_avx2(&mut self, acc: &mut RunAcc) -> u64 {
+        let dt = self.dt;
+        let mcf = self.parallel_moment_factor;
+        let Bonds {
+            core,
+            ext,
+            state,
+            parallel,
+            ..
+        } = &mut self.bonds;
+        let mut p = Split::new(&mut self.particles);
+        let mut out = Broken {
+            freed: &mut self.freed,
+            count: 0,
+        };
+        let mut lanes = bond_simd::Lanes::default();
+        for b0 in parallel.clone().step_by(4) {
+            let b1 = (b0 + 4).min(parallel.end);
+            let intact = state[b0..b1].iter().all(|&s| s == bond::INTACT);
+            if intact && bond_simd::parallel4(&p, &core[b0..b1], &ext[b0..b1], dt, mcf, &mut lanes)
+            {
+                for (l, b) in (b0..b1).enumerate() {
+                    let c = &core[b];
+                    ext[b].fs = lanes.fs[l];
+                    let k = lanes.kin(l);
+                    let (t, fs, m) = (lanes.t[l], lanes.fs[l], lanes.m[l]);
+                    acc.apply(&mut p, c.i as usize, c.j as usize, &k, t, fs, m);
+                }
+                continue;
+            }
+            for b in b0..b1 {
+                if state[b] == bond::INTACT {
+                    let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
+                    let g = Centre::of(&p, c.i as usize, c.j as usize);
+                    parallel_one(&mut p, acc, &mut out, c, e, st, &g, dt, mcf);
+                }
+            }
+        }
+        out.count
     }
 
     /// The central springs: no shear, no moment, no lever arms -> the lean kernel of the
@@ -157,5 +318,145 @@ impl World {
         }
         // the freed pairs enter the contact list at the end of the step (`add_freed_pairs`)
         broke
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::engine::bond::{bond_section, with_inverse, BondCore, BondExt};
+    use crate::engine::bond::{soft_bond::SoftLaw, BROKEN_SHEAR, BROKEN_TENSION, SOFTENING};
+    use crate::engine::rng::Rng;
+    use crate::engine::scenario::materials::disk_mass;
+    use crate::engine::world::{BondClass, Kinematics, Law, Material, World, NO_SHEET};
+
+    /// A 12 x 6 lattice, PVB below and glass above, joined to its right and upper neighbours by
+    /// soft (PVB-PVB) and parallel bonds of random strength, pulled apart at a strain rate with
+    /// random velocities and spins: within a few hundred steps bonds soften, fail in tension
+    /// and in shear.
+    fn pulled_lattice(seed: u64, parallel_tension: bool) -> World {
+        let (t, r, (nx, ny)) = (1.0, 0.115, (12usize, 6usize));
+        let mut w = World::new(t);
+        let mut rng = Rng::new(seed);
+        let (m, i) = disk_mass(r, 1070.0, 1.0, t);
+        for k in 0..nx * ny {
+            let (c, row) = ((k % nx) as f64, (k / nx) as f64);
+            let mat = if row < 3.0 {
+                Material::Pvb
+            } else {
+                Material::Glass
+            };
+            let x = c * 2.0 * r + rng.range(-1e-3, 1e-3);
+            let p = w.particles.push(
+                x,
+                row * 2.0 * r,
+                r,
+                m,
+                i,
+                mat,
+                Kinematics::Dynamic,
+                NO_SHEET,
+            );
+            let p = p as usize;
+            w.particles.vx[p] = 400.0 * x + rng.range(-20.0, 20.0);
+            w.particles.vy[p] = rng.range(-20.0, 20.0);
+            w.particles.omega[p] = rng.range(-200.0, 200.0);
+        }
+        let (rbar, area, inertia) = bond_section(r, r, 1.0, t);
+        for k in 0..nx * ny {
+            let (c, row) = (k % nx, k / nx);
+            for o in [
+                (c + 1 < nx).then_some(k + 1),
+                (row + 1 < ny).then_some(k + nx),
+            ] {
+                let Some(o) = o else { continue };
+                let soft = row + 1 < 3 || (row + 1 == 3 && o == k + 1);
+                let kn = if soft { 8.0 / (2.0 * r) } else { 53.0 };
+                let core = BondCore {
+                    i: k as u32,
+                    j: o as u32,
+                    d0: 2.0 * r,
+                    kn_a: kn * area,
+                    brk: 0.0,
+                };
+                let mut ext = with_inverse(BondExt {
+                    ks_a: kn * area / 3.0,
+                    kn_i: kn * inertia,
+                    area,
+                    rbar_over_i: rbar / inertia,
+                    rbar,
+                    ten: rng.range(0.05, 1.5),
+                    coh: rng.range(0.05, 1.5),
+                    tan_phi: 0.3,
+                    ..Default::default()
+                });
+                ext.parallel_tension = rng.range(0.0, 0.02);
+                let (law, class) = match soft {
+                    true => (Law::Soft, BondClass::PvbPvb),
+                    false => (Law::Parallel, BondClass::GlassGlass),
+                };
+                w.bonds.push(law, class, core, ext);
+            }
+        }
+        w.soft_law = Some(SoftLaw {
+            soft: 0.5,
+            cut: 0.1,
+            mode_b: false,
+            mcf: 1.0,
+            parallel_tension,
+        });
+        w.contact_model.pvb_emod_mpa = 8.0;
+        w.contact_model.pvb_kratio = 3.0;
+        w.contact_model.pvb_friction = 0.5;
+        w.finalize();
+        w.prepare(2e-6);
+        w
+    }
+
+    /// The AVX2 kernels and the scalar kernels give the same bits, step after step, through
+    /// softening and both failure modes (every fallback path of `bond_simd.rs` is taken).
+    #[test]
+    fn simd_and_scalar_kernels_give_the_same_bits() {
+        for (seed, pt) in [(1, false), (2, true), (3, false)] {
+            let mut a = pulled_lattice(seed, pt);
+            let mut b = pulled_lattice(seed, pt);
+            a.set_simd(false);
+            if !b.set_simd(true) {
+                eprintln!("no AVX2 on this CPU: only the scalar kernels exist");
+                return;
+            }
+            let mut seen = [false; 3];
+            for step in 0..400 {
+                a.step(&mut []);
+                b.step(&mut []);
+                let (p, q) = (&a.particles, &b.particles);
+                let fs = |w: &World| w.bonds.ext.iter().map(|e| e.fs).collect::<Vec<_>>();
+                let (fa, fb) = (fs(&a), fs(&b));
+                for (u, v) in [
+                    (&p.x, &q.x),
+                    (&p.vy, &q.vy),
+                    (&p.omega, &q.omega),
+                    (&fa, &fb),
+                ] {
+                    let first = u
+                        .iter()
+                        .zip(v)
+                        .position(|(f, g)| f.to_bits() != g.to_bits());
+                    assert_eq!(
+                        first, None,
+                        "seed {seed} step {step}: first differing entry"
+                    );
+                }
+                assert_eq!(a.bonds.state, b.bonds.state, "seed {seed} step {step}");
+                for (k, s) in [SOFTENING, BROKEN_TENSION, BROKEN_SHEAR]
+                    .into_iter()
+                    .enumerate()
+                {
+                    seen[k] |= a.bonds.state.contains(&s);
+                }
+            }
+            let intact = a.bonds.state.iter().filter(|&&s| s == 0).count();
+            assert!(seen.iter().all(|&s| s), "seed {seed}: states seen {seen:?}");
+            assert!(intact > 0, "seed {seed}: some bonds stay intact");
+        }
     }
 }

@@ -133,12 +133,12 @@ pub(super) fn pair_kin_at(
 /// one index check against n then covers all of them, and the base pointers stay in registers
 /// instead of being reloaded from the particle container after every force store.
 pub(super) struct Split<'a> {
-    x: &'a [f64],
-    y: &'a [f64],
-    vx: &'a [f64],
-    vy: &'a [f64],
-    w: &'a [f64],
-    th: &'a [f64],
+    pub(super) x: &'a [f64],
+    pub(super) y: &'a [f64],
+    pub(super) vx: &'a [f64],
+    pub(super) vy: &'a [f64],
+    pub(super) w: &'a [f64],
+    pub(super) th: &'a [f64],
     r: &'a [f64],
     fx: &'a mut [f64],
     fy: &'a mut [f64],

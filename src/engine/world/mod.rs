@@ -6,6 +6,7 @@
 //! - `neighbours.rs`: the Verlet list of unbonded candidate pairs;
 //! - `kinematics.rs`: pair kinematics shared by the kernels and the run accumulator;
 //! - `bond_forces.rs`: the bond kernels, one per law (soft bond, parallel bond, spring);
+//! - `bond_simd.rs`: the soft and parallel bonds four at a time in AVX2 vectors (same bits);
 //! - `contact_forces.rs`: the linear frictional contact kernel;
 //! - `integrate.rs`: Cundall-damped leapfrog for particles and rigid bodies;
 //! - `timestep.rs`: the stable time step and the law constants fixed with it;
@@ -26,6 +27,8 @@
 //!      more than half the skin from the monotone drift of `contact/drift.rs`.
 
 mod bond_forces;
+#[cfg(target_arch = "x86_64")]
+mod bond_simd;
 mod contact_forces;
 mod effect_api;
 mod energy;
@@ -108,6 +111,9 @@ pub struct World {
     /// Pairs whose bond broke this step: they join the contact list at the end of the step
     /// (where a rebuild would have put them) instead of forcing a full rebuild.
     freed: Vec<(u32, u32)>,
+    /// Run the AVX2 bond kernels (`bond_simd.rs`): set by `finalize` where the CPU has AVX2.
+    /// They give the bits of the scalar kernels, so this changes the speed only.
+    simd: bool,
 }
 
 impl World {
@@ -156,6 +162,7 @@ impl World {
             e.arm_i = ri / (ri + rj);
         }
         self.build_adjacency();
+        self.set_simd(true);
         let n = self.particles.len();
         self.damp_ref_vx = vec![0.0; n];
         let rmin = self
@@ -168,6 +175,17 @@ impl World {
             self.skin = 1.0 * rmin;
         }
         self.rebuild_neighbours();
+    }
+
+    /// Use the AVX2 bond kernels if `on` and the CPU has AVX2 (the default after `finalize`);
+    /// `false` runs the scalar kernels, e.g. to check that both give the same bits. Returns
+    /// whether the AVX2 kernels are in use.
+    pub fn set_simd(&mut self, on: bool) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            self.simd = on && std::arch::is_x86_feature_detected!("avx2");
+        }
+        self.simd
     }
 
     /// Bond adjacency in CSR form (counting sort by particle).

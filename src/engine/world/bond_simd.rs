@@ -1,0 +1,290 @@
+//! Four bonds per AVX2 vector: the pair kinematics (`kinematics.rs`) and the elastic branch of
+//! the soft bond (`docs/physics.md`, Soft bond) and of the parallel bond (`docs/physics.md`,
+//! Parallel bond), lane by lane the very operations of the scalar code in the same order:
+//!
+//!   d = max(sqrt(dx dx + dy dy), 1e-12),  n = (dx, dy) (1 / d),  l_i = d a_i,  l_j = d - l_i,
+//!   v_t = -dv_x n_y + dv_y n_x,  dus = v_t dt,  theta = th_j - th_i,
+//!   soft:     T = kn A un (+ h),  M = kn I theta,  fs -= ks A dus  (secant factor D = 1),
+//!   parallel: T = kn A un,        M = kn I theta,  fs -= ks A dus.
+//!
+//! IEEE add, sub, mul, div and sqrt are correctly rounded in every lane, so with no fused
+//! multiply-add (none is enabled here, and Rust never contracts) and no reassociation each lane
+//! gives the bits of the scalar kernel. A block of four is returned to the scalar kernel
+//! (`None`) whenever a lane leaves the elastic branch: a soft bond at or past its peak, any
+//! failure, an index out of range. The scalar kernel then redoes the four bonds from scratch,
+//! so the branchy, rare paths exist once. The forces are scattered by the caller in bond order
+//! (`RunAcc`), as in the scalar kernel.
+//!
+//! Gathers read the bond records in place (`BondCore` 4 words, `BondExt` 13 words apart), the
+//! particle arrays at the bonds' i and j.
+
+use std::arch::x86_64::*;
+use std::mem::{offset_of, size_of};
+
+use super::kinematics::{PairKin, Split};
+use crate::engine::bond::soft_bond::SoftLaw;
+use crate::engine::bond::{BondCore, BondExt};
+
+/// The four lanes' results: geometry for the scatter and the law's tension, shear force (the
+/// bond's new incremental shear force) and moment.
+#[derive(Default)]
+pub(super) struct Lanes {
+    nx: [f64; 4],
+    ny: [f64; 4],
+    li: [f64; 4],
+    lj: [f64; 4],
+    pub t: [f64; 4],
+    pub fs: [f64; 4],
+    pub m: [f64; 4],
+}
+
+impl Lanes {
+    /// Lane `l`'s geometry in the form `RunAcc::apply` takes (it reads the normal and arms).
+    #[inline(always)]
+    pub fn kin(&self, l: usize) -> PairKin {
+        PairKin {
+            nx: self.nx[l],
+            ny: self.ny[l],
+            d: 0.0,
+            li: self.li[l],
+            lj: self.lj[l],
+            dus: 0.0,
+            theta: 0.0,
+        }
+    }
+}
+
+/// Word offsets of the fields read from a bond's records.
+const CORE_WORDS: i32 = (size_of::<BondCore>() / 8) as i32;
+const EXT_WORDS: i32 = (size_of::<BondExt>() / 8) as i32;
+const D0: usize = offset_of!(BondCore, d0) / 8;
+const KN_A: usize = offset_of!(BondCore, kn_a) / 8;
+const KS_A: usize = offset_of!(BondExt, ks_a) / 8;
+const KN_I: usize = offset_of!(BondExt, kn_i) / 8;
+const INV_AREA: usize = offset_of!(BondExt, inv_area) / 8;
+const RBAR_OVER_I: usize = offset_of!(BondExt, rbar_over_i) / 8;
+const RBAR: usize = offset_of!(BondExt, rbar) / 8;
+const TEN: usize = offset_of!(BondExt, ten) / 8;
+const COH: usize = offset_of!(BondExt, coh) / 8;
+const TAN_PHI: usize = offset_of!(BondExt, tan_phi) / 8;
+const FS: usize = offset_of!(BondExt, fs) / 8;
+const PAR_T: usize = offset_of!(BondExt, parallel_tension) / 8;
+const ARM_I: usize = offset_of!(BondExt, arm_i) / 8;
+// the records must be whole words for the word-strided gathers
+const _: () = assert!(size_of::<BondCore>() % 8 == 0 && size_of::<BondExt>() % 8 == 0);
+
+/// Four bond records: their particle indices and base pointers for the field gathers.
+struct Block {
+    i: __m128i,
+    j: __m128i,
+    core: *const f64,
+    ext: *const f64,
+}
+
+impl Block {
+    /// The four bonds `core[..4]`, `ext[..4]`, or None if a slice is short or an index is out of
+    /// the particle arrays (the scalar kernel then reports it).
+    #[inline(always)]
+    fn new(core: &[BondCore], ext: &[BondExt], n: usize) -> Option<Block> {
+        let (c, _) = (core.get(..4)?, ext.get(..4)?);
+        let mut ij = [0i32; 8];
+        for (l, b) in c.iter().enumerate() {
+            if b.i as usize >= n || b.j as usize >= n || n > i32::MAX as usize {
+                return None;
+            }
+            (ij[l], ij[4 + l]) = (b.i as i32, b.j as i32);
+        }
+        // SAFETY: plain loads of two 16-byte halves of a local array
+        let (i, j) = unsafe {
+            (
+                _mm_loadu_si128(ij.as_ptr() as *const __m128i),
+                _mm_loadu_si128(ij.as_ptr().add(4) as *const __m128i),
+            )
+        };
+        Some(Block {
+            i,
+            j,
+            core: core.as_ptr() as *const f64,
+            ext: ext.as_ptr() as *const f64,
+        })
+    }
+
+    /// Field at word `w` of the four `BondCore` records.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn core(&self, w: usize) -> __m256d {
+        let idx = _mm_setr_epi32(0, CORE_WORDS, 2 * CORE_WORDS, 3 * CORE_WORDS);
+        // SAFETY: `new` checked that four records exist; w is a field offset within a record
+        unsafe { _mm256_i32gather_pd::<8>(self.core.add(w), idx) }
+    }
+
+    /// Field at word `w` of the four `BondExt` records.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn ext(&self, w: usize) -> __m256d {
+        let idx = _mm_setr_epi32(0, EXT_WORDS, 2 * EXT_WORDS, 3 * EXT_WORDS);
+        // SAFETY: as `core`
+        unsafe { _mm256_i32gather_pd::<8>(self.ext.add(w), idx) }
+    }
+}
+
+/// `a[idx]` for four indices checked against `a.len()` by `Block::new`.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn at(a: &[f64], idx: __m128i) -> __m256d {
+    // SAFETY: every index is below the common length of the `Split` arrays (`Block::new`)
+    unsafe { _mm256_i32gather_pd::<8>(a.as_ptr(), idx) }
+}
+
+#[target_feature(enable = "avx2")]
+#[inline]
+fn abs(a: __m256d) -> __m256d {
+    _mm256_andnot_pd(_mm256_set1_pd(-0.0), a)
+}
+
+/// Lane-wise geometry of `kinematics::pair_kin_at` after `Centre::of`.
+struct Geo {
+    nx: __m256d,
+    ny: __m256d,
+    d: __m256d,
+    li: __m256d,
+    lj: __m256d,
+    dus: __m256d,
+    theta: __m256d,
+}
+
+#[target_feature(enable = "avx2")]
+#[inline]
+fn geometry(s: &Split, b: &Block, dt: f64) -> Geo {
+    let (i, j) = (b.i, b.j);
+    let dx = _mm256_sub_pd(at(s.x, j), at(s.x, i));
+    let dy = _mm256_sub_pd(at(s.y, j), at(s.y, i));
+    let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+    // f64::max(d, 1e-12) gives 1e-12 for a NaN d, as maxpd with the constant second
+    let d = _mm256_max_pd(_mm256_sqrt_pd(d2), _mm256_set1_pd(1e-12));
+    let inv_d = _mm256_div_pd(_mm256_set1_pd(1.0), d);
+    let (nx, ny) = (_mm256_mul_pd(dx, inv_d), _mm256_mul_pd(dy, inv_d));
+    let li = _mm256_mul_pd(d, b.ext(ARM_I));
+    let lj = _mm256_sub_pd(d, li);
+    let (wi, wj) = (at(s.w, i), at(s.w, j));
+    let (wli, wlj) = (_mm256_mul_pd(wi, li), _mm256_mul_pd(wj, lj));
+    let dvx = _mm256_sub_pd(
+        _mm256_add_pd(at(s.vx, j), _mm256_mul_pd(wlj, ny)),
+        _mm256_sub_pd(at(s.vx, i), _mm256_mul_pd(wli, ny)),
+    );
+    let dvy = _mm256_sub_pd(
+        _mm256_sub_pd(at(s.vy, j), _mm256_mul_pd(wlj, nx)),
+        _mm256_add_pd(at(s.vy, i), _mm256_mul_pd(wli, nx)),
+    );
+    let neg_dvx = _mm256_xor_pd(dvx, _mm256_set1_pd(-0.0));
+    let vt = _mm256_add_pd(_mm256_mul_pd(neg_dvx, ny), _mm256_mul_pd(dvy, nx));
+    Geo {
+        nx,
+        ny,
+        d,
+        li,
+        lj,
+        dus: _mm256_mul_pd(vt, _mm256_set1_pd(dt)),
+        theta: _mm256_sub_pd(at(s.th, j), at(s.th, i)),
+    }
+}
+
+/// Store the lanes; true (the block is done) unless a lane left the elastic branch.
+#[target_feature(enable = "avx2")]
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn finish(out: &mut Lanes, exit: __m256d, g: &Geo, t: __m256d, fs: __m256d, m: __m256d) -> bool {
+    if _mm256_movemask_pd(exit) != 0 {
+        return false;
+    }
+    // SAFETY: each store writes the 4 f64 of one `[f64; 4]`
+    unsafe {
+        _mm256_storeu_pd(out.nx.as_mut_ptr(), g.nx);
+        _mm256_storeu_pd(out.ny.as_mut_ptr(), g.ny);
+        _mm256_storeu_pd(out.li.as_mut_ptr(), g.li);
+        _mm256_storeu_pd(out.lj.as_mut_ptr(), g.lj);
+        _mm256_storeu_pd(out.t.as_mut_ptr(), t);
+        _mm256_storeu_pd(out.fs.as_mut_ptr(), fs);
+        _mm256_storeu_pd(out.m.as_mut_ptr(), m);
+    }
+    true
+}
+
+/// Four intact soft bonds `core[..4]` in their elastic branch (`soft_bond::update` with D = 1):
+/// true with the results in `out`, false if the block needs the scalar kernel. Nothing of the
+/// bonds is changed: the caller stores the new shear forces.
+#[target_feature(enable = "avx2")]
+pub(super) fn soft4(
+    s: &Split,
+    core: &[BondCore],
+    ext: &[BondExt],
+    dt: f64,
+    law: &SoftLaw,
+    out: &mut Lanes,
+) -> bool {
+    let Some(b) = Block::new(core, ext, s.x.len()) else {
+        return false;
+    };
+    let g = geometry(s, &b, dt);
+    let un = _mm256_sub_pd(g.d, b.core(D0));
+    let kn_a = b.core(KN_A);
+    let inv_area = b.ext(INV_AREA);
+    let ten = b.ext(TEN);
+    let kn = _mm256_mul_pd(kn_a, inv_area);
+    let mut t = _mm256_mul_pd(kn_a, un);
+    let mut u = un;
+    if law.parallel_tension {
+        let h = b.ext(PAR_T);
+        t = _mm256_add_pd(t, h);
+        u = _mm256_add_pd(u, _mm256_div_pd(h, kn_a));
+    }
+    let bend = _mm256_mul_pd(_mm256_set1_pd(law.mcf), b.ext(RBAR));
+    u = _mm256_add_pd(u, _mm256_mul_pd(bend, abs(g.theta)));
+    // at or past the peak: the softening branch is scalar
+    let peak = _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_mul_pd(kn, u), ten);
+    let m = _mm256_mul_pd(b.ext(KN_I), g.theta);
+    let fs = _mm256_sub_pd(b.ext(FS), _mm256_mul_pd(b.ext(KS_A), g.dus));
+    let tau = _mm256_mul_pd(abs(fs), inv_area);
+    // f64::min(x, ten) gives ten for a NaN x, as minpd with ten second
+    let sig = _mm256_min_pd(_mm256_mul_pd(t, inv_area), ten);
+    let tau_c = _mm256_sub_pd(b.ext(COH), _mm256_mul_pd(sig, b.ext(TAN_PHI)));
+    let shear = _mm256_cmp_pd::<_CMP_GE_OQ>(tau, tau_c);
+    finish(out, _mm256_or_pd(peak, shear), &g, t, fs, m)
+}
+
+/// Four intact parallel bonds `core[..4]` (`parallel_bond::update`): true with the results in
+/// `out`, false if one of them fails (the scalar kernel then breaks it).
+#[target_feature(enable = "avx2")]
+pub(super) fn parallel4(
+    s: &Split,
+    core: &[BondCore],
+    ext: &[BondExt],
+    dt: f64,
+    mcf: f64,
+    out: &mut Lanes,
+) -> bool {
+    let Some(b) = Block::new(core, ext, s.x.len()) else {
+        return false;
+    };
+    let g = geometry(s, &b, dt);
+    let un = _mm256_sub_pd(g.d, b.core(D0));
+    let t = _mm256_mul_pd(b.core(KN_A), un);
+    let fs = _mm256_sub_pd(b.ext(FS), _mm256_mul_pd(b.ext(KS_A), g.dus));
+    let m = _mm256_mul_pd(b.ext(KN_I), g.theta);
+    let inv_area = b.ext(INV_AREA);
+    let ten = b.ext(TEN);
+    let sigma_avg = _mm256_mul_pd(t, inv_area);
+    let peri = _mm256_mul_pd(
+        _mm256_mul_pd(_mm256_set1_pd(mcf), abs(m)),
+        b.ext(RBAR_OVER_I),
+    );
+    let sigma = _mm256_add_pd(sigma_avg, peri);
+    let tau = _mm256_mul_pd(abs(fs), inv_area);
+    let sig = _mm256_min_pd(sigma_avg, ten);
+    let tau_c = _mm256_sub_pd(b.ext(COH), _mm256_mul_pd(sig, b.ext(TAN_PHI)));
+    let exit = _mm256_or_pd(
+        _mm256_cmp_pd::<_CMP_GE_OQ>(sigma, ten),
+        _mm256_cmp_pd::<_CMP_GE_OQ>(tau, tau_c),
+    );
+    finish(out, exit, &g, t, fs, m)
+}
