@@ -80,6 +80,39 @@ fn parallel_one(
     }
 }
 
+/// Groups of four bonds per block of `BLOCK` in the AVX2 kernels.
+const GROUPS: usize = BLOCK / 4;
+
+/// The groups of four bonds of the block starting at bond `b0` of a range ending at `end` (the
+/// last group may be short).
+#[derive(Clone, Copy)]
+struct BlockGroups {
+    b0: usize,
+    b1: usize,
+}
+
+#[inline(always)]
+fn groups(b0: usize, end: usize) -> BlockGroups {
+    BlockGroups {
+        b0,
+        b1: (b0 + BLOCK).min(end),
+    }
+}
+
+impl BlockGroups {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        (self.b1 - self.b0).div_ceil(4)
+    }
+
+    /// Bond range of group `g`.
+    #[inline(always)]
+    fn of(&self, g: usize) -> (usize, usize) {
+        let a = self.b0 + 4 * g;
+        (a, (a + 4).min(self.b1))
+    }
+}
+
 impl World {
     /// All bond forces of this step, added onto the force arrays: the AVX2 kernels where the
     /// CPU has them (`bond_simd.rs`, the same bits), else the scalar ones.
@@ -142,8 +175,12 @@ impl World {
         out.count
     }
 
-    /// `soft_bond_forces` four bonds at a time: blocks of four intact bonds in their elastic
-    /// branch in one vector (`bond_simd::soft4`), every other block bond by bond.
+    /// `soft_bond_forces` four bonds at a time: per block of `BLOCK` bonds, first every group of
+    /// four intact bonds in their elastic branch in one vector (`bond_simd::soft4`; the groups
+    /// are independent, so their square roots and divisions overlap), then the scatter in bond
+    /// order, with every other group bond by bond by the scalar law. Bond b's law reads and
+    /// writes bond b only and the particles' positions and velocities, which no kernel changes,
+    /// so the split into two passes changes no bit.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn soft_bond_forces_avx2(&mut self, acc: &mut RunAcc) -> u64 {
@@ -163,25 +200,37 @@ impl World {
             freed: &mut self.freed,
             count: 0,
         };
-        let mut lanes = bond_simd::Lanes::default();
-        for b0 in soft.clone().step_by(4) {
-            let b1 = (b0 + 4).min(soft.end);
-            let intact = state[b0..b1].iter().all(|&s| s == bond::INTACT);
-            if intact && bond_simd::soft4(&p, &core[b0..b1], &ext[b0..b1], dt, &law, &mut lanes) {
-                for (l, b) in (b0..b1).enumerate() {
-                    let c = &core[b];
-                    ext[b].fs = lanes.fs[l];
-                    let k = lanes.kin(l);
-                    let (t, fs, m) = (lanes.t[l], lanes.fs[l], lanes.m[l]);
-                    acc.apply(&mut p, c.i as usize, c.j as usize, &k, t, fs, m);
-                }
-                continue;
+        let mut lanes: [bond_simd::Lanes; GROUPS] = Default::default();
+        let mut fast = [false; GROUPS];
+        for b0 in soft.clone().step_by(BLOCK) {
+            let groups = groups(b0, soft.end);
+            for (g, (l, f)) in lanes
+                .iter_mut()
+                .zip(&mut fast)
+                .take(groups.len())
+                .enumerate()
+            {
+                let (a, e) = groups.of(g);
+                let intact = state[a..e].iter().all(|&s| s == bond::INTACT);
+                *f = intact && bond_simd::soft4(&p, &core[a..e], &ext[a..e], dt, &law, l);
             }
-            for b in b0..b1 {
-                if bond::carries_load(state[b]) {
-                    let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
-                    let g = Centre::of(&p, c.i as usize, c.j as usize);
-                    soft_one(&mut p, acc, &mut out, c, e, st, &g, dt, &law);
+            for (g, (l, &f)) in lanes.iter().zip(&fast).take(groups.len()).enumerate() {
+                let (a, e) = groups.of(g);
+                if f {
+                    for (k, b) in (a..e).enumerate() {
+                        let c = &core[b];
+                        ext[b].fs = l.fs[k];
+                        let (i, j) = (c.i as usize, c.j as usize);
+                        acc.apply(&mut p, i, j, &l.kin(k), l.t[k], l.fs[k], l.m[k]);
+                    }
+                    continue;
+                }
+                for b in a..e {
+                    if bond::carries_load(state[b]) {
+                        let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
+                        let g = Centre::of(&p, c.i as usize, c.j as usize);
+                        soft_one(&mut p, acc, &mut out, c, e, st, &g, dt, &law);
+                    }
                 }
             }
         }
@@ -219,8 +268,8 @@ impl World {
         out.count
     }
 
-    /// `parallel_bond_forces` four bonds at a time (`bond_simd::parallel4`), every block with a
-    /// broken or failing bond bond by bond.
+    /// `parallel_bond_forces` four bonds at a time (`bond_simd::parallel4`), in the two passes
+    /// of `soft_bond_forces_avx2`; every group with a broken or failing bond bond by bond.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn parallel_bond_forces_avx2(&mut self, acc: &mut RunAcc) -> u64 {
@@ -238,26 +287,37 @@ impl World {
             freed: &mut self.freed,
             count: 0,
         };
-        let mut lanes = bond_simd::Lanes::default();
-        for b0 in parallel.clone().step_by(4) {
-            let b1 = (b0 + 4).min(parallel.end);
-            let intact = state[b0..b1].iter().all(|&s| s == bond::INTACT);
-            if intact && bond_simd::parallel4(&p, &core[b0..b1], &ext[b0..b1], dt, mcf, &mut lanes)
+        let mut lanes: [bond_simd::Lanes; GROUPS] = Default::default();
+        let mut fast = [false; GROUPS];
+        for b0 in parallel.clone().step_by(BLOCK) {
+            let groups = groups(b0, parallel.end);
+            for (g, (l, f)) in lanes
+                .iter_mut()
+                .zip(&mut fast)
+                .take(groups.len())
+                .enumerate()
             {
-                for (l, b) in (b0..b1).enumerate() {
-                    let c = &core[b];
-                    ext[b].fs = lanes.fs[l];
-                    let k = lanes.kin(l);
-                    let (t, fs, m) = (lanes.t[l], lanes.fs[l], lanes.m[l]);
-                    acc.apply(&mut p, c.i as usize, c.j as usize, &k, t, fs, m);
-                }
-                continue;
+                let (a, e) = groups.of(g);
+                let intact = state[a..e].iter().all(|&s| s == bond::INTACT);
+                *f = intact && bond_simd::parallel4(&p, &core[a..e], &ext[a..e], dt, mcf, l);
             }
-            for b in b0..b1 {
-                if state[b] == bond::INTACT {
-                    let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
-                    let g = Centre::of(&p, c.i as usize, c.j as usize);
-                    parallel_one(&mut p, acc, &mut out, c, e, st, &g, dt, mcf);
+            for (g, (l, &f)) in lanes.iter().zip(&fast).take(groups.len()).enumerate() {
+                let (a, e) = groups.of(g);
+                if f {
+                    for (k, b) in (a..e).enumerate() {
+                        let c = &core[b];
+                        ext[b].fs = l.fs[k];
+                        let (i, j) = (c.i as usize, c.j as usize);
+                        acc.apply(&mut p, i, j, &l.kin(k), l.t[k], l.fs[k], l.m[k]);
+                    }
+                    continue;
+                }
+                for b in a..e {
+                    if state[b] == bond::INTACT {
+                        let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
+                        let g = Centre::of(&p, c.i as usize, c.j as usize);
+                        parallel_one(&mut p, acc, &mut out, c, e, st, &g, dt, mcf);
+                    }
                 }
             }
         }
@@ -332,7 +392,7 @@ mod tests {
     /// A 12 x 6 lattice, PVB below and glass above, joined to its right and upper neighbours by
     /// soft (PVB-PVB) and parallel bonds of random strength, pulled apart at a strain rate with
     /// random velocities and spins: within a few hundred steps bonds soften, fail in tension
-    /// and in shear.
+    /// and in shear. Seed 2 is damped, with the left column held.
     fn pulled_lattice(seed: u64, parallel_tension: bool) -> World {
         let (t, r, (nx, ny)) = (1.0, 0.115, (12usize, 6usize));
         let mut w = World::new(t);
@@ -346,16 +406,14 @@ mod tests {
                 Material::Glass
             };
             let x = c * 2.0 * r + rng.range(-1e-3, 1e-3);
-            let p = w.particles.push(
-                x,
-                row * 2.0 * r,
-                r,
-                m,
-                i,
-                mat,
-                Kinematics::Dynamic,
-                NO_SHEET,
-            );
+            // seed 2: damped, and the left column held (mixed groups in the integration)
+            let kind = match seed == 2 && c == 0.0 {
+                true => Kinematics::Fixed,
+                false => Kinematics::Dynamic,
+            };
+            let p = w
+                .particles
+                .push(x, row * 2.0 * r, r, m, i, mat, kind, NO_SHEET);
             let p = p as usize;
             w.particles.vx[p] = 400.0 * x + rng.range(-20.0, 20.0);
             w.particles.vy[p] = rng.range(-20.0, 20.0);
@@ -409,11 +467,13 @@ mod tests {
         w.contact_model.pvb_friction = 0.5;
         w.finalize();
         w.prepare(2e-6);
+        w.damping = if seed == 2 { 0.7 } else { 0.0 };
         w
     }
 
     /// The AVX2 kernels and the scalar kernels give the same bits, step after step, through
-    /// softening and both failure modes (every fallback path of `bond_simd.rs` is taken).
+    /// softening and both failure modes (every fallback path of `bond_simd.rs` is taken), with
+    /// and without damping and held particles (`integrate_simd.rs` and its fallback).
     #[test]
     fn simd_and_scalar_kernels_give_the_same_bits() {
         for (seed, pt) in [(1, false), (2, true), (3, false)] {

@@ -22,7 +22,7 @@ pub(super) fn damped(f: f64, v: f64, alpha: f64) -> f64 {
 
 /// Grip reactions summed during integration, N.
 #[derive(Default)]
-struct GripSums {
+pub(super) struct GripSums {
     pulled: f64,
     fixed: f64,
 }
@@ -79,66 +79,19 @@ impl World {
     }
 
     /// Advance the free particles, move the gripped ones; returns whether one strayed more than
-    /// half the skin from the last rebuild (the Verlet list must be rebuilt).
+    /// half the skin from the last rebuild (the Verlet list must be rebuilt). Four free
+    /// particles per AVX2 vector where the CPU has it (`integrate_simd.rs`, the same bits).
     fn advance_particles(&mut self, grips: &mut GripSums) -> bool {
-        let dt = self.dt;
-        let alpha = self.damping;
-        let v_grip = self.grips.speed;
-        let half_skin2 = 0.25 * self.skin * self.skin;
-        let torques = self.torques();
-        // time since the last rebuild at the end of this step
-        let tau = self.time + dt - self.t_ref;
+        let simd = self.simd;
+        let mut a = Advance::new(self);
+        #[cfg(target_arch = "x86_64")]
+        if simd {
+            // SAFETY: `simd` is only set where the CPU reports AVX2 (`World::set_simd`)
+            return unsafe { a.all_avx2(grips) };
+        }
         let mut moved = false;
-        let p = &mut self.particles;
-        // every array cut to n once, so the loop indexes without per-access bounds checks
-        let n = p.len();
-        let (x, y, th) = (&mut p.x[..n], &mut p.y[..n], &mut p.angle[..n]);
-        let (vx, vy, w) = (&mut p.vx[..n], &mut p.vy[..n], &mut p.omega[..n]);
-        let (fx, fy, tq) = (&mut p.fx[..n], &mut p.fy[..n], &mut p.torque[..n]);
-        let (inv_m, inv_i, kind) = (&p.inv_mass[..n], &p.inv_inertia[..n], &p.kind[..n]);
-        let (x_ref, y_ref) = (&self.x_ref[..n], &self.y_ref[..n]);
-        let drift = &self.drift_vx[..n];
-        let vref = &self.damp_ref_vx[..n];
-        for k in 0..n {
-            match kind[k] {
-                Kinematics::Dynamic => {
-                    // undamped (the strip): F itself, without reading the reference velocity
-                    let fxd = if alpha == 0.0 {
-                        fx[k]
-                    } else {
-                        damped(fx[k], vx[k] - vref[k], alpha)
-                    };
-                    vx[k] += fxd * inv_m[k] * dt;
-                    vy[k] += damped(fy[k], vy[k], alpha) * inv_m[k] * dt;
-                    x[k] += vx[k] * dt;
-                    y[k] += vy[k] * dt;
-                    if torques {
-                        w[k] += damped(tq[k], w[k], alpha) * inv_i[k] * dt;
-                        th[k] += w[k] * dt;
-                    }
-                }
-                Kinematics::Pulled => {
-                    grips.pulled -= fx[k];
-                    vx[k] = v_grip;
-                    vy[k] = 0.0;
-                    w[k] = 0.0;
-                    x[k] += v_grip * dt;
-                }
-                Kinematics::Fixed => {
-                    grips.fixed += fx[k];
-                    vx[k] = 0.0;
-                    vy[k] = 0.0;
-                    w[k] = 0.0;
-                }
-                Kinematics::Member => continue,
-            }
-            fx[k] = 0.0;
-            fy[k] = 0.0;
-            if torques {
-                tq[k] = 0.0;
-            }
-            let (ux, uy) = (x[k] - x_ref[k] - drift[k] * tau, y[k] - y_ref[k]);
-            moved |= ux * ux + uy * uy > half_skin2;
+        for k in 0..a.kind.len() {
+            moved |= a.one(k, grips);
         }
         moved
     }
@@ -208,5 +161,151 @@ mod tests {
         assert_eq!(damped(1.0, -1.0, 0.7), 1.7);
         assert_eq!(damped(1.0, 0.0, 0.7), 1.0);
         assert_eq!(damped(-2.0, 1.0, 0.5), -3.0);
+    }
+}
+
+/// The particle arrays and constants of one integration step, every array cut to the particle
+/// count n once, so the loop indexes without per-access bounds checks.
+pub(super) struct Advance<'a> {
+    pub x: &'a mut [f64],
+    pub y: &'a mut [f64],
+    pub th: &'a mut [f64],
+    pub vx: &'a mut [f64],
+    pub vy: &'a mut [f64],
+    pub w: &'a mut [f64],
+    pub fx: &'a mut [f64],
+    pub fy: &'a mut [f64],
+    pub tq: &'a mut [f64],
+    pub inv_m: &'a [f64],
+    pub inv_i: &'a [f64],
+    pub kind: &'a [Kinematics],
+    pub x_ref: &'a [f64],
+    pub y_ref: &'a [f64],
+    pub drift: &'a [f64],
+    pub vref: &'a [f64],
+    pub dt: f64,
+    pub alpha: f64,
+    pub v_grip: f64,
+    pub half_skin2: f64,
+    /// Any torque in this world (else rotations are skipped).
+    pub torques: bool,
+    /// Time since the last rebuild at the end of this step, s.
+    pub tau: f64,
+}
+
+impl<'a> Advance<'a> {
+    fn new(wd: &'a mut World) -> Self {
+        let torques = wd.torques();
+        let p = &mut wd.particles;
+        let n = p.len();
+        Advance {
+            x: &mut p.x[..n],
+            y: &mut p.y[..n],
+            th: &mut p.angle[..n],
+            vx: &mut p.vx[..n],
+            vy: &mut p.vy[..n],
+            w: &mut p.omega[..n],
+            fx: &mut p.fx[..n],
+            fy: &mut p.fy[..n],
+            tq: &mut p.torque[..n],
+            inv_m: &p.inv_mass[..n],
+            inv_i: &p.inv_inertia[..n],
+            kind: &p.kind[..n],
+            x_ref: &wd.x_ref[..n],
+            y_ref: &wd.y_ref[..n],
+            drift: &wd.drift_vx[..n],
+            vref: &wd.damp_ref_vx[..n],
+            dt: wd.dt,
+            alpha: wd.damping,
+            v_grip: wd.grips.speed,
+            half_skin2: 0.25 * wd.skin * wd.skin,
+            torques,
+            tau: wd.time + wd.dt - wd.t_ref,
+        }
+    }
+
+    /// Advance particle k (free, gripped or fixed; members follow their body later); clear its
+    /// forces; returns whether it strayed more than half the skin.
+    #[inline(always)]
+    fn one(&mut self, k: usize, grips: &mut GripSums) -> bool {
+        let (dt, alpha, v_grip) = (self.dt, self.alpha, self.v_grip);
+        let Advance {
+            x,
+            y,
+            th,
+            vx,
+            vy,
+            w,
+            fx,
+            fy,
+            tq,
+            inv_m,
+            inv_i,
+            ..
+        } = self;
+        match self.kind[k] {
+            Kinematics::Dynamic => {
+                // undamped (the strip): F itself, without reading the reference velocity
+                let fxd = if alpha == 0.0 {
+                    fx[k]
+                } else {
+                    damped(fx[k], vx[k] - self.vref[k], alpha)
+                };
+                vx[k] += fxd * inv_m[k] * dt;
+                vy[k] += damped(fy[k], vy[k], alpha) * inv_m[k] * dt;
+                x[k] += vx[k] * dt;
+                y[k] += vy[k] * dt;
+                if self.torques {
+                    w[k] += damped(tq[k], w[k], alpha) * inv_i[k] * dt;
+                    th[k] += w[k] * dt;
+                }
+            }
+            Kinematics::Pulled => {
+                grips.pulled -= fx[k];
+                vx[k] = v_grip;
+                vy[k] = 0.0;
+                w[k] = 0.0;
+                x[k] += v_grip * dt;
+            }
+            Kinematics::Fixed => {
+                grips.fixed += fx[k];
+                vx[k] = 0.0;
+                vy[k] = 0.0;
+                w[k] = 0.0;
+            }
+            Kinematics::Member => return false,
+        }
+        fx[k] = 0.0;
+        fy[k] = 0.0;
+        if self.torques {
+            tq[k] = 0.0;
+        }
+        let (ux, uy) = (
+            x[k] - self.x_ref[k] - self.drift[k] * self.tau,
+            y[k] - self.y_ref[k],
+        );
+        ux * ux + uy * uy > self.half_skin2
+    }
+
+    /// `one` for every particle: groups of four free particles in AVX2 vectors
+    /// (`integrate_simd::four`), groups of four members skipped, every other group one by one.
+    /// The grip sums run in particle order as in the scalar loop (only `one` adds to them).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn all_avx2(&mut self, grips: &mut GripSums) -> bool {
+        let n = self.kind.len();
+        let mut moved = false;
+        for k0 in (0..n).step_by(4) {
+            let k1 = (k0 + 4).min(n);
+            let kinds = &self.kind[k0..k1];
+            if k1 - k0 == 4 && kinds.iter().all(|&c| c == Kinematics::Dynamic) {
+                moved |= super::integrate_simd::four(self, k0);
+            } else if !kinds.iter().all(|&c| c == Kinematics::Member) {
+                for k in k0..k1 {
+                    moved |= self.one(k, grips);
+                }
+            }
+        }
+        moved
     }
 }

@@ -9,6 +9,7 @@
 //! - `bond_simd.rs`: the soft and parallel bonds four at a time in AVX2 vectors (same bits);
 //! - `contact_forces.rs`: the linear frictional contact kernel;
 //! - `integrate.rs`: Cundall-damped leapfrog for particles and rigid bodies;
+//! - `integrate_simd.rs`: the free particles' leapfrog four at a time in AVX2 vectors (same bits);
 //! - `timestep.rs`: the stable time step and the law constants fixed with it;
 //! - `energy.rs`: kinetic and strain energy;
 //! - `loading.rs`: the steady (affine) start of the loading;
@@ -33,6 +34,8 @@ mod contact_forces;
 mod effect_api;
 mod energy;
 mod integrate;
+#[cfg(target_arch = "x86_64")]
+mod integrate_simd;
 mod kinematics;
 mod loading;
 mod neighbours;
@@ -111,7 +114,8 @@ pub struct World {
     /// Pairs whose bond broke this step: they join the contact list at the end of the step
     /// (where a rebuild would have put them) instead of forcing a full rebuild.
     freed: Vec<(u32, u32)>,
-    /// Run the AVX2 bond kernels (`bond_simd.rs`): set by `finalize` where the CPU has AVX2.
+    /// Run the AVX2 kernels (`bond_simd.rs`, `integrate_simd.rs`): set by `finalize` where the
+    /// CPU has AVX2.
     /// They give the bits of the scalar kernels, so this changes the speed only.
     simd: bool,
 }
