@@ -26,8 +26,10 @@ pub fn carries_load(state: u8) -> bool {
     state <= SOFTENING
 }
 
-/// Hot, compact part of a bond (32 bytes): what every law reads each step.
+/// Hot, compact part of a bond (32 bytes): what every law reads each step. `repr(C)`: the AVX2
+/// kernels load neighbouring fields together (`world/bond_simd.rs`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct BondCore {
     pub i: u32,
     pub j: u32,
@@ -39,8 +41,10 @@ pub struct BondCore {
     pub brk: f64,
 }
 
-/// The rest of a bond's parameters and state (soft and parallel bonds only).
+/// The rest of a bond's parameters and state (soft and parallel bonds only). `repr(C)`, as
+/// `BondCore`; the field order matters to `world/bond_simd.rs` (checked there at compile time).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
 pub struct BondExt {
     /// Shear stiffness times area, N/mm.
     pub ks_a: f64,

@@ -210,14 +210,14 @@ impl World {
                 .take(groups.len())
                 .enumerate()
             {
-                let (a, e) = groups.of(g);
-                let intact = state[a..e].iter().all(|&s| s == bond::INTACT);
-                *f = intact && bond_simd::soft4(&p, &core[a..e], &ext[a..e], dt, &law, l);
+                let (a, z) = groups.of(g);
+                let intact = state[a..z].iter().all(|&s| s == bond::INTACT);
+                *f = intact && bond_simd::soft4(&p, &core[a..z], &ext[a..z], dt, &law, l);
             }
             for (g, (l, &f)) in lanes.iter().zip(&fast).take(groups.len()).enumerate() {
-                let (a, e) = groups.of(g);
+                let (a, z) = groups.of(g);
                 if f {
-                    for (k, b) in (a..e).enumerate() {
+                    for (k, b) in (a..z).enumerate() {
                         let c = &core[b];
                         ext[b].fs = l.fs[k];
                         let (i, j) = (c.i as usize, c.j as usize);
@@ -225,7 +225,7 @@ impl World {
                     }
                     continue;
                 }
-                for b in a..e {
+                for b in a..z {
                     if bond::carries_load(state[b]) {
                         let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
                         let g = Centre::of(&p, c.i as usize, c.j as usize);
@@ -297,14 +297,14 @@ impl World {
                 .take(groups.len())
                 .enumerate()
             {
-                let (a, e) = groups.of(g);
-                let intact = state[a..e].iter().all(|&s| s == bond::INTACT);
-                *f = intact && bond_simd::parallel4(&p, &core[a..e], &ext[a..e], dt, mcf, l);
+                let (a, z) = groups.of(g);
+                let intact = state[a..z].iter().all(|&s| s == bond::INTACT);
+                *f = intact && bond_simd::parallel4(&p, &core[a..z], &ext[a..z], dt, mcf, l);
             }
             for (g, (l, &f)) in lanes.iter().zip(&fast).take(groups.len()).enumerate() {
-                let (a, e) = groups.of(g);
+                let (a, z) = groups.of(g);
                 if f {
-                    for (k, b) in (a..e).enumerate() {
+                    for (k, b) in (a..z).enumerate() {
                         let c = &core[b];
                         ext[b].fs = l.fs[k];
                         let (i, j) = (c.i as usize, c.j as usize);
@@ -312,7 +312,7 @@ impl World {
                     }
                     continue;
                 }
-                for b in a..e {
+                for b in a..z {
                     if state[b] == bond::INTACT {
                         let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
                         let g = Centre::of(&p, c.i as usize, c.j as usize);

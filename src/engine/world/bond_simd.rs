@@ -15,8 +15,9 @@
 //! so the branchy, rare paths exist once. The forces are scattered by the caller in bond order
 //! (`RunAcc`), as in the scalar kernel.
 //!
-//! Gathers read the bond records in place (`BondCore` 4 words, `BondExt` 13 words apart), the
-//! particle arrays at the bonds' i and j.
+//! The bond records are read in place (`BondCore` 4 words, `BondExt` 13 words apart, both
+//! `repr(C)`), two neighbouring fields at a time by 16-byte loads and a transpose; the particle
+//! arrays are gathered at the bonds' i and j.
 
 use std::arch::x86_64::*;
 use std::mem::{offset_of, size_of};
@@ -55,8 +56,8 @@ impl Lanes {
 }
 
 /// Word offsets of the fields read from a bond's records.
-const CORE_WORDS: i32 = (size_of::<BondCore>() / 8) as i32;
-const EXT_WORDS: i32 = (size_of::<BondExt>() / 8) as i32;
+const CORE_WORDS: usize = size_of::<BondCore>() / 8;
+const EXT_WORDS: usize = size_of::<BondExt>() / 8;
 const D0: usize = offset_of!(BondCore, d0) / 8;
 const KN_A: usize = offset_of!(BondCore, kn_a) / 8;
 const KS_A: usize = offset_of!(BondExt, ks_a) / 8;
@@ -70,8 +71,12 @@ const TAN_PHI: usize = offset_of!(BondExt, tan_phi) / 8;
 const FS: usize = offset_of!(BondExt, fs) / 8;
 const PAR_T: usize = offset_of!(BondExt, parallel_tension) / 8;
 const ARM_I: usize = offset_of!(BondExt, arm_i) / 8;
-// the records must be whole words for the word-strided gathers
-const _: () = assert!(size_of::<BondCore>() % 8 == 0 && size_of::<BondExt>() % 8 == 0);
+// the records are whole words, and the fields loaded in pairs are neighbours (`repr(C)`)
+const _: () =
+    assert!(size_of::<BondCore>().is_multiple_of(8) && size_of::<BondExt>().is_multiple_of(8));
+const _: () = assert!(KN_A == D0 + 1 && KN_I == KS_A + 1 && RBAR_OVER_I == INV_AREA + 1);
+const _: () = assert!(TEN == RBAR + 1 && COH == TEN + 1 && TAN_PHI == COH + 1 && FS == TAN_PHI + 1);
+const _: () = assert!(ARM_I == PAR_T + 1 && ARM_I + 1 == EXT_WORDS);
 
 /// Four bond records: their particle indices and base pointers for the field gathers.
 struct Block {
@@ -109,23 +114,45 @@ impl Block {
         })
     }
 
-    /// Field at word `w` of the four `BondCore` records.
+    /// Fields at words w and w + 1 of the four `BondCore` records.
     #[target_feature(enable = "avx2")]
     #[inline]
-    fn core(&self, w: usize) -> __m256d {
-        let idx = _mm_setr_epi32(0, CORE_WORDS, 2 * CORE_WORDS, 3 * CORE_WORDS);
-        // SAFETY: `new` checked that four records exist; w is a field offset within a record
-        unsafe { _mm256_i32gather_pd::<8>(self.core.add(w), idx) }
+    fn core2(&self, w: usize) -> (__m256d, __m256d) {
+        assert!(w + 1 < CORE_WORDS);
+        // SAFETY: `new` checked that four records exist; w + 1 is within a record
+        unsafe { pair(self.core, CORE_WORDS, w) }
     }
 
-    /// Field at word `w` of the four `BondExt` records.
+    /// Fields at words w and w + 1 of the four `BondExt` records.
     #[target_feature(enable = "avx2")]
     #[inline]
-    fn ext(&self, w: usize) -> __m256d {
-        let idx = _mm_setr_epi32(0, EXT_WORDS, 2 * EXT_WORDS, 3 * EXT_WORDS);
-        // SAFETY: as `core`
-        unsafe { _mm256_i32gather_pd::<8>(self.ext.add(w), idx) }
+    fn ext2(&self, w: usize) -> (__m256d, __m256d) {
+        assert!(w + 1 < EXT_WORDS);
+        // SAFETY: as `core2`
+        unsafe { pair(self.ext, EXT_WORDS, w) }
     }
+}
+
+/// Fields at words w and w + 1 of the four records of `stride` words at `base`: four 16-byte
+/// loads and one 4 x 2 transpose (cheaper than two gathers).
+///
+/// SAFETY: four records of `stride` words at `base`, w + 1 < stride.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn pair(base: *const f64, stride: usize, w: usize) -> (__m256d, __m256d) {
+    // SAFETY: the caller's contract
+    let (r0, r1, r2, r3) = unsafe {
+        (
+            _mm_loadu_pd(base.add(w)),
+            _mm_loadu_pd(base.add(stride + w)),
+            _mm_loadu_pd(base.add(2 * stride + w)),
+            _mm_loadu_pd(base.add(3 * stride + w)),
+        )
+    };
+    // [r0 w, r0 w+1, r2 w, r2 w+1] and [r1 w, r1 w+1, r3 w, r3 w+1]
+    let a = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(r0), r2);
+    let b = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(r1), r3);
+    (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
 }
 
 /// `a[idx]` for four indices checked against `a.len()` by `Block::new`.
@@ -155,7 +182,7 @@ struct Geo {
 
 #[target_feature(enable = "avx2")]
 #[inline]
-fn geometry(s: &Split, b: &Block, dt: f64) -> Geo {
+fn geometry(s: &Split, b: &Block, arm_i: __m256d, dt: f64) -> Geo {
     let (i, j) = (b.i, b.j);
     let dx = _mm256_sub_pd(at(s.x, j), at(s.x, i));
     let dy = _mm256_sub_pd(at(s.y, j), at(s.y, i));
@@ -164,7 +191,7 @@ fn geometry(s: &Split, b: &Block, dt: f64) -> Geo {
     let d = _mm256_max_pd(_mm256_sqrt_pd(d2), _mm256_set1_pd(1e-12));
     let inv_d = _mm256_div_pd(_mm256_set1_pd(1.0), d);
     let (nx, ny) = (_mm256_mul_pd(dx, inv_d), _mm256_mul_pd(dy, inv_d));
-    let li = _mm256_mul_pd(d, b.ext(ARM_I));
+    let li = _mm256_mul_pd(d, arm_i);
     let lj = _mm256_sub_pd(d, li);
     let (wi, wj) = (at(s.w, i), at(s.w, j));
     let (wli, wlj) = (_mm256_mul_pd(wi, li), _mm256_mul_pd(wj, lj));
@@ -225,29 +252,32 @@ pub(super) fn soft4(
     let Some(b) = Block::new(core, ext, s.x.len()) else {
         return false;
     };
-    let g = geometry(s, &b, dt);
-    let un = _mm256_sub_pd(g.d, b.core(D0));
-    let kn_a = b.core(KN_A);
-    let inv_area = b.ext(INV_AREA);
-    let ten = b.ext(TEN);
+    let (par_t, arm_i) = b.ext2(PAR_T);
+    let g = geometry(s, &b, arm_i, dt);
+    let (d0, kn_a) = b.core2(D0);
+    let (ks_a, kn_i) = b.ext2(KS_A);
+    let (_, inv_area) = b.ext2(INV_AREA - 1);
+    let (rbar, ten) = b.ext2(RBAR);
+    let (coh, tan_phi) = b.ext2(COH);
+    let (fs0, _) = b.ext2(FS);
+    let un = _mm256_sub_pd(g.d, d0);
     let kn = _mm256_mul_pd(kn_a, inv_area);
     let mut t = _mm256_mul_pd(kn_a, un);
     let mut u = un;
     if law.parallel_tension {
-        let h = b.ext(PAR_T);
-        t = _mm256_add_pd(t, h);
-        u = _mm256_add_pd(u, _mm256_div_pd(h, kn_a));
+        t = _mm256_add_pd(t, par_t);
+        u = _mm256_add_pd(u, _mm256_div_pd(par_t, kn_a));
     }
-    let bend = _mm256_mul_pd(_mm256_set1_pd(law.mcf), b.ext(RBAR));
+    let bend = _mm256_mul_pd(_mm256_set1_pd(law.mcf), rbar);
     u = _mm256_add_pd(u, _mm256_mul_pd(bend, abs(g.theta)));
     // at or past the peak: the softening branch is scalar
     let peak = _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_mul_pd(kn, u), ten);
-    let m = _mm256_mul_pd(b.ext(KN_I), g.theta);
-    let fs = _mm256_sub_pd(b.ext(FS), _mm256_mul_pd(b.ext(KS_A), g.dus));
+    let m = _mm256_mul_pd(kn_i, g.theta);
+    let fs = _mm256_sub_pd(fs0, _mm256_mul_pd(ks_a, g.dus));
     let tau = _mm256_mul_pd(abs(fs), inv_area);
     // f64::min(x, ten) gives ten for a NaN x, as minpd with ten second
     let sig = _mm256_min_pd(_mm256_mul_pd(t, inv_area), ten);
-    let tau_c = _mm256_sub_pd(b.ext(COH), _mm256_mul_pd(sig, b.ext(TAN_PHI)));
+    let tau_c = _mm256_sub_pd(coh, _mm256_mul_pd(sig, tan_phi));
     let shear = _mm256_cmp_pd::<_CMP_GE_OQ>(tau, tau_c);
     finish(out, _mm256_or_pd(peak, shear), &g, t, fs, m)
 }
@@ -266,22 +296,23 @@ pub(super) fn parallel4(
     let Some(b) = Block::new(core, ext, s.x.len()) else {
         return false;
     };
-    let g = geometry(s, &b, dt);
-    let un = _mm256_sub_pd(g.d, b.core(D0));
-    let t = _mm256_mul_pd(b.core(KN_A), un);
-    let fs = _mm256_sub_pd(b.ext(FS), _mm256_mul_pd(b.ext(KS_A), g.dus));
-    let m = _mm256_mul_pd(b.ext(KN_I), g.theta);
-    let inv_area = b.ext(INV_AREA);
-    let ten = b.ext(TEN);
+    let (_, arm_i) = b.ext2(PAR_T);
+    let g = geometry(s, &b, arm_i, dt);
+    let (d0, kn_a) = b.core2(D0);
+    let (ks_a, kn_i) = b.ext2(KS_A);
+    let (inv_area, rbar_over_i) = b.ext2(INV_AREA);
+    let (ten, coh) = b.ext2(TEN);
+    let (tan_phi, fs0) = b.ext2(TAN_PHI);
+    let un = _mm256_sub_pd(g.d, d0);
+    let t = _mm256_mul_pd(kn_a, un);
+    let fs = _mm256_sub_pd(fs0, _mm256_mul_pd(ks_a, g.dus));
+    let m = _mm256_mul_pd(kn_i, g.theta);
     let sigma_avg = _mm256_mul_pd(t, inv_area);
-    let peri = _mm256_mul_pd(
-        _mm256_mul_pd(_mm256_set1_pd(mcf), abs(m)),
-        b.ext(RBAR_OVER_I),
-    );
+    let peri = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(mcf), abs(m)), rbar_over_i);
     let sigma = _mm256_add_pd(sigma_avg, peri);
     let tau = _mm256_mul_pd(abs(fs), inv_area);
     let sig = _mm256_min_pd(sigma_avg, ten);
-    let tau_c = _mm256_sub_pd(b.ext(COH), _mm256_mul_pd(sig, b.ext(TAN_PHI)));
+    let tau_c = _mm256_sub_pd(coh, _mm256_mul_pd(sig, tan_phi));
     let exit = _mm256_or_pd(
         _mm256_cmp_pd::<_CMP_GE_OQ>(sigma, ten),
         _mm256_cmp_pd::<_CMP_GE_OQ>(tau, tau_c),

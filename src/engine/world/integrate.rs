@@ -150,20 +150,6 @@ fn advance_body(b: &mut Body, dt: f64, alpha: f64) {
     b.angle += b.omega * dt;
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn local_damping_opposes_motion_only() {
-        // F (1 - alpha) in f64: 1 - 0.7 is 0.30000000000000004, not the literal 0.3
-        assert_eq!(damped(1.0, 1.0, 0.7), 1.0 - 0.7);
-        assert_eq!(damped(1.0, -1.0, 0.7), 1.7);
-        assert_eq!(damped(1.0, 0.0, 0.7), 1.0);
-        assert_eq!(damped(-2.0, 1.0, 0.5), -3.0);
-    }
-}
-
 /// The particle arrays and constants of one integration step, every array cut to the particle
 /// count n once, so the loop indexes without per-access bounds checks.
 pub(super) struct Advance<'a> {
@@ -307,5 +293,19 @@ impl<'a> Advance<'a> {
             }
         }
         moved
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn local_damping_opposes_motion_only() {
+        // F (1 - alpha) in f64: 1 - 0.7 is 0.30000000000000004, not the literal 0.3
+        assert_eq!(damped(1.0, 1.0, 0.7), 1.0 - 0.7);
+        assert_eq!(damped(1.0, -1.0, 0.7), 1.7);
+        assert_eq!(damped(1.0, 0.0, 0.7), 1.0);
+        assert_eq!(damped(-2.0, 1.0, 0.5), -3.0);
     }
 }
