@@ -623,7 +623,7 @@ async fn bad_input_gets_a_4xx_naming_the_problem() {
 async fn openapi_documents_routes_that_exist_and_static_page_is_served() {
     let s = svc(0);
     let doc = s.get("/api/openapi.json").await;
-    assert!(doc["openapi"].as_str().unwrap().starts_with("3.0"));
+    assert!(doc["openapi"].as_str().unwrap().starts_with("3.1"));
     let paths = doc["paths"].as_object().unwrap();
     for p in [
         "/api/jobs",

@@ -10,6 +10,12 @@
 //!   `src/service/**.rs`) is in the document with the same methods, and the document has no
 //!   others; no method the document leaves out is answered on a documented path (405).
 //! - The spec schema is the one generated from the field table, and every `$ref` resolves.
+//! - Every JSON request and answer schema is a `$ref` to a schema derived from a Rust type
+//!   (`utoipa::ToSchema`) or to one of the few written by hand (`openapi::HAND_SCHEMAS`).
+//! - The answers of a running server (a finished job, a sweep, a study with its comparison,
+//!   the lists, error bodies) validate against their schemas in the document (JSON Schema
+//!   2020-12, the `jsonschema` crate), and the spec schema accepts valid specs and refuses
+//!   invalid ones as the spec parser does.
 
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
@@ -238,11 +244,15 @@ async fn document_matches_the_router() {
     let got = call(&router, "get", "/api/openapi.json", "").await;
     assert_eq!(got.status, StatusCode::OK, "{}", got.text());
     let doc = got.json();
-    assert!(doc["openapi"].as_str().unwrap().starts_with("3.0"));
+    assert!(doc["openapi"].as_str().unwrap().starts_with("3.1"));
 
-    // the spec schema is the generated one, used by the job route and (test optional) the sweep base
+    // the spec schema is the generated one (in the 3.1 dialect), used by the job route and
+    // (test optional) the sweep base
     let schemas = &doc["components"]["schemas"];
-    assert_eq!(schemas["Spec"], fraglam::input::spec_json_schema());
+    assert_eq!(
+        schemas["Spec"],
+        fraglam::service::openapi::json_schema_2020(&fraglam::input::spec_json_schema())
+    );
     assert_eq!(
         doc["paths"]["/api/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]
             ["$ref"],
@@ -492,5 +502,332 @@ async fn every_operation_has_request_and_response_schemas() {
             documented_answer(&doc, op, a.status).is_some(),
             "{path}: 400 not documented"
         );
+    }
+}
+
+// ---- derived schemas and validation of live answers ----
+
+/// The `$ref` target name of `#/components/schemas/<name>`.
+fn ref_name(v: &Value) -> Option<&str> {
+    v["$ref"].as_str()?.strip_prefix("#/components/schemas/")
+}
+
+/// Every JSON request body and answer schema of an operation is a named schema that is derived
+/// from a type or on the short hand-written list; the components are exactly those two sets.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_json_schema_is_derived_or_on_the_hand_list() {
+    let (_dir, _state, router) = service();
+    let doc = call(&router, "get", "/api/openapi.json", "").await.json();
+    let derived = fraglam::service::openapi::derived_schemas().expect("no two types share a name");
+    let hand: BTreeSet<&str> = fraglam::service::openapi::HAND_SCHEMAS
+        .iter()
+        .map(|(n, _)| *n)
+        .collect();
+    for n in derived.keys() {
+        assert!(
+            !hand.contains(n.as_str()),
+            "{n} is both derived and hand-written"
+        );
+    }
+    let components: BTreeSet<&str> = doc["components"]["schemas"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    let expected: BTreeSet<&str> = derived
+        .keys()
+        .map(String::as_str)
+        .chain(hand.clone())
+        .collect();
+    assert_eq!(components, expected);
+    // the derived ones are the types' own, unchanged
+    for (n, s) in &derived {
+        assert_eq!(&doc["components"]["schemas"][n], s, "{n}");
+    }
+    for must in [
+        "Job",
+        "RunResult",
+        "Sweep",
+        "Study",
+        "Error",
+        "Diagnosis",
+        "Comparison",
+    ] {
+        assert!(derived.contains_key(must), "{must} is not derived");
+    }
+    let mut seen = 0;
+    for (path, method) in documented(&doc) {
+        let op = &doc["paths"][&path][&method];
+        let mut json_schemas = vec![];
+        if let Some(s) = op["requestBody"]["content"].get("application/json") {
+            json_schemas.push(("request".to_string(), s["schema"].clone()));
+        }
+        for (code, r) in op["responses"].as_object().unwrap() {
+            let r = match ref_name(r).or_else(|| {
+                r["$ref"]
+                    .as_str()
+                    .and_then(|x| x.strip_prefix("#/components/responses/"))
+            }) {
+                Some(name) if r["$ref"].as_str().unwrap().contains("/responses/") => {
+                    doc["components"]["responses"][name].clone()
+                }
+                _ => r.clone(),
+            };
+            if let Some(s) = r["content"].get("application/json") {
+                json_schemas.push((code.clone(), s["schema"].clone()));
+            }
+        }
+        for (what, s) in json_schemas {
+            let name = ref_name(&s).unwrap_or_else(|| {
+                panic!(
+                    "{} {path} {what}: an inline schema {s}",
+                    method.to_uppercase()
+                )
+            });
+            assert!(
+                derived.contains_key(name) || hand.contains(name),
+                "{} {path} {what}: {name} is neither derived nor on the hand list",
+                method.to_uppercase()
+            );
+            seen += 1;
+        }
+    }
+    assert!(seen > 100, "only {seen} JSON schemas");
+}
+
+/// Validate `instance` against `#/components/schemas/<name>` of `doc`.
+fn validate(doc: &Value, name: &str, instance: &Value) {
+    let schema = serde_json::json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$ref": format!("#/components/schemas/{name}"),
+        "components": doc["components"],
+    });
+    let v = jsonschema::draft202012::new(&schema)
+        .unwrap_or_else(|e| panic!("schema {name} does not compile: {e}"));
+    let errors: Vec<String> = v
+        .iter_errors(instance)
+        .take(8)
+        .map(|e| format!("{e} (at {})", e.instance_path()))
+        .collect();
+    let text: String = instance.to_string().chars().take(400).collect();
+    assert!(
+        errors.is_empty(),
+        "{name}: {} errors:\n{}\ninstance: {text}",
+        errors.len(),
+        errors.join("\n")
+    );
+}
+
+/// A schema that refuses `instance` (the validator can fail).
+fn refuses(doc: &Value, name: &str, instance: &Value) -> bool {
+    let schema = serde_json::json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$ref": format!("#/components/schemas/{name}"),
+        "components": doc["components"],
+    });
+    !jsonschema::draft202012::new(&schema)
+        .unwrap()
+        .is_valid(instance)
+}
+
+/// Poll `uri` until `done` holds (60 s at most).
+async fn wait_for(app: &Router, uri: &str, done: impl Fn(&Value) -> bool) -> Value {
+    let t = std::time::Instant::now();
+    loop {
+        let a = call(app, "get", uri, "").await;
+        assert_eq!(a.status, StatusCode::OK, "{uri}: {}", a.text());
+        let v = a.json();
+        if done(&v) {
+            return v;
+        }
+        assert!(t.elapsed().as_secs() < 60, "{uri} not finished: {v}");
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    }
+}
+
+fn finished(v: &Value) -> bool {
+    ["done", "failed", "cancelled"].contains(&v["status"].as_str().unwrap_or(""))
+}
+
+/// The answers of a running server (workers on) validate against their documented schemas.
+/// Coarse MTCT runs to 2-3 mm, one seed: a few seconds in all.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn live_answers_validate_against_their_schemas() {
+    let (_dir, state, router) = service();
+    let workers = fraglam::service::worker::start(&state, 2);
+    let doc = call(&router, "get", "/api/openapi.json", "").await.json();
+    validate(&doc, "OpenApiDocument", &doc);
+    // a simulation
+    let a = call(
+        &router,
+        "post",
+        "/api/jobs",
+        r#"{"test": "mtct", "resolution": "coarse", "displacement_mm": 3}"#,
+    )
+    .await;
+    assert_eq!(a.status, StatusCode::ACCEPTED, "{}", a.text());
+    validate(&doc, "JobSubmitted", &a.json());
+    let id = a.json()["id"].as_i64().unwrap();
+    let job = wait_for(&router, &format!("/api/jobs/{id}"), finished).await;
+    assert_eq!(job["status"], "done", "{}", job["error"]);
+    validate(&doc, "Job", &job);
+    validate(&doc, "RunResult", &job["result"]);
+    // the schema can fail: a result without its curve, a job with a status it cannot have
+    let mut broken = job.clone();
+    broken["result"]["curve"] = Value::Null;
+    assert!(refuses(&doc, "Job", &broken));
+    let mut broken = job.clone();
+    broken["status"] = "finished".into();
+    assert!(refuses(&doc, "Job", &broken));
+    // a sweep of two cases
+    let a = call(
+        &router,
+        "post",
+        "/api/sweeps",
+        r#"{"name": "s", "base": {"resolution": "coarse", "displacement_mm": 2}, "n50": [10, 45]}"#,
+    )
+    .await;
+    assert_eq!(a.status, StatusCode::ACCEPTED, "{}", a.text());
+    validate(&doc, "SweepSubmitted", &a.json());
+    let sid = a.json()["id"].as_i64().unwrap();
+    let sweep = wait_for(&router, &format!("/api/sweeps/{sid}"), |v| {
+        v["counts"]["done"].as_i64().unwrap_or(0) + v["counts"]["failed"].as_i64().unwrap_or(0) == 2
+    })
+    .await;
+    assert_eq!(sweep["counts"]["done"], 2, "{sweep}");
+    validate(&doc, "Sweep", &sweep);
+    let mut broken = sweep.clone();
+    broken["cases"][0]["metrics"]["initial_modulus_mpa"] = "high".into();
+    assert!(refuses(&doc, "Sweep", &broken));
+    for (uri, name) in [
+        (format!("/api/sweeps/{sid}/curves"), "Curves"),
+        ("/api/sweeps".to_string(), "SweepList"),
+        ("/api/jobs".to_string(), "JobList"),
+        (format!("/api/jobs?sweep_id={sid}"), "JobList"),
+        ("/api/effects".to_string(), "Effects"),
+    ] {
+        let a = call(&router, "get", &uri, "").await;
+        assert_eq!(a.status, StatusCode::OK, "{uri}: {}", a.text());
+        validate(&doc, name, &a.json());
+    }
+    // a study: a measurement, a model, its comparison (one seed)
+    let a = call(&router, "post", "/api/measurements", r#"{"name": "m", "conditions": {"test": "mtct", "n50": 20, "displacement_mm": 2, "resolution": "coarse"},
+        "columns": {"displacement_mm": [0.5, 1.0, 1.5, 2.0], "force_n": [10, 20, 30, 40]}, "uncertainty": 1.0}"#).await;
+    assert_eq!(a.status, StatusCode::CREATED, "{}", a.text());
+    validate(&doc, "MeasurementSummary", &a.json());
+    let mid = a.json()["id"].as_i64().unwrap();
+    let a = call(
+        &router,
+        "post",
+        "/api/models",
+        r#"{"name": "base", "effects": []}"#,
+    )
+    .await;
+    assert_eq!(a.status, StatusCode::CREATED, "{}", a.text());
+    validate(&doc, "Model", &a.json());
+    let model = a.json()["id"].as_i64().unwrap();
+    let body =
+        format!(r#"{{"name": "st", "measurements": [{mid}], "models": [{model}], "seeds": 1}}"#);
+    let a = call(&router, "post", "/api/studies", &body).await;
+    assert_eq!(a.status, StatusCode::CREATED, "{}", a.text());
+    validate(&doc, "StudyCreated", &a.json());
+    let study = a.json()["id"].as_i64().unwrap();
+    let cmp = a.json()["comparisons"][0].as_i64().unwrap();
+    let c = wait_for(&router, &format!("/api/comparisons/{cmp}"), finished).await;
+    assert_eq!(c["status"], "done", "{}", c["error"]);
+    validate(&doc, "AnalysisJob", &c);
+    validate(&doc, "Comparison", &c["result"]);
+    let s = wait_for(&router, &format!("/api/studies/{study}"), |_| true).await;
+    assert!(s["versions"][0]["error"].is_number(), "{s}");
+    assert_eq!(
+        s["measurements"][0]["versions"].as_array().unwrap().len(),
+        1
+    );
+    validate(&doc, "Study", &s);
+    for (uri, name) in [
+        (format!("/api/measurements/{mid}"), "MeasurementRecord"),
+        (format!("/api/models/{model}"), "Model"),
+        ("/api/measurements".to_string(), "MeasurementList"),
+        ("/api/models".to_string(), "ModelList"),
+        ("/api/studies".to_string(), "StudyList"),
+    ] {
+        let a = call(&router, "get", &uri, "").await;
+        assert_eq!(a.status, StatusCode::OK, "{uri}: {}", a.text());
+        validate(&doc, name, &a.json());
+    }
+    // error bodies: 400, 404, 405, 409, 422 (with and without a field)
+    for (method, uri, body, status) in [
+        ("post", "/api/jobs", "{", StatusCode::BAD_REQUEST),
+        ("get", "/api/jobs/987654", "", StatusCode::NOT_FOUND),
+        ("get", "/api/no-such-route", "", StatusCode::NOT_FOUND),
+        ("delete", "/api/jobs/1", "", StatusCode::METHOD_NOT_ALLOWED),
+        (
+            "post",
+            &format!("/api/jobs/{id}/cancel"),
+            "",
+            StatusCode::CONFLICT,
+        ),
+        (
+            "post",
+            "/api/jobs",
+            r#"{"test": "mtct", "n50": -1}"#,
+            StatusCode::UNPROCESSABLE_ENTITY,
+        ),
+        ("post", "/api/jobs", "[]", StatusCode::UNPROCESSABLE_ENTITY),
+    ] {
+        let a = call(&router, method, uri, body).await;
+        assert_eq!(a.status, status, "{method} {uri}: {}", a.text());
+        validate(&doc, "Error", &a.json());
+    }
+    assert!(refuses(
+        &doc,
+        "Error",
+        &serde_json::json!({"error": {"message": "no code"}})
+    ));
+    state.begin_shutdown();
+    workers.join();
+}
+
+/// The spec schema accepts the specs the parser accepts and refuses those it refuses, for a few
+/// of each kind (it cannot say which fields apply to which test: the parser checks that).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn spec_schema_accepts_valid_and_refuses_invalid_specs() {
+    let (_dir, _state, router) = service();
+    let doc = call(&router, "get", "/api/openapi.json", "").await.json();
+    let valid = [
+        r#"{"test": "mtct"}"#,
+        r#"{"test": "mtct", "n50": 45, "cracks": "offset", "adhesion": "shared_nodes", "resolution": "coarse", "displacement_mm": 5}"#,
+        r#"{"test": "tct", "speed_mm_s": 100, "temperature_c": 40, "seed": 3}"#,
+        r#"{"test": "ut", "resolution": "coarse"}"#,
+        r#"{"test": "mtct", "n50": null}"#,
+        r#"{"test": "mtct", "effects": [{"name": "edge_debond", "length_mm": 2}]}"#,
+    ];
+    for s in valid {
+        let v: Value = serde_json::from_str(s).unwrap();
+        assert!(fraglam::input::parse_spec(&v).is_ok(), "parser refuses {s}");
+        validate(&doc, "Spec", &v);
+        let mut base = v.clone();
+        base.as_object_mut().unwrap().remove("test");
+        validate(&doc, "SweepBase", &base);
+    }
+    let invalid = [
+        r#"{}"#,
+        r#"{"test": "bend"}"#,
+        r#"{"test": "mtct", "n50": -1}"#,
+        r#"{"test": "mtct", "n50": 0}"#,
+        r#"{"test": "mtct", "n5O": 10}"#,
+        r#"{"test": "mtct", "displacement_mm": "5"}"#,
+        r#"{"test": "mtct", "cracks": "diagonal"}"#,
+        r#"{"test": "mtct", "effects": [{"name": "no_such_effect"}]}"#,
+        r#"[]"#,
+    ];
+    for s in invalid {
+        let v: Value = serde_json::from_str(s).unwrap();
+        assert!(
+            fraglam::input::parse_spec(&v).is_err(),
+            "parser accepts {s}"
+        );
+        assert!(refuses(&doc, "Spec", &v), "the spec schema accepts {s}");
     }
 }

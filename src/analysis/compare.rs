@@ -47,7 +47,7 @@ pub const FAIL_RMS_SIGMA: f64 = 2.0;
 pub type Simulate<'a> = dyn Fn(&Plan) -> Result<RunResult, String> + Sync + 'a;
 
 /// Statistics of one group of residuals (a regime, a condition).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct GroupStats {
     pub points: usize,
     /// Mean residual (measurement - model): > 0 means the model under-predicts.
@@ -61,7 +61,7 @@ pub struct GroupStats {
 }
 
 /// One regime of one measurement.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct RegimeStats {
     pub regime: String,
     /// Range of the abscissa the regime covers.
@@ -72,7 +72,7 @@ pub struct RegimeStats {
 }
 
 /// The comparison of one measurement with the model.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct MeasurementComparison {
     /// Index of the measurement in the request (the service adds its id).
     pub index: usize,
@@ -110,7 +110,7 @@ pub struct MeasurementComparison {
 }
 
 /// One condition group (all points measured under one N50 / cracks / adhesion / temperature).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ConditionStats {
     pub conditions: String,
     #[serde(flatten)]
@@ -118,7 +118,7 @@ pub struct ConditionStats {
 }
 
 /// Where the model fails, over all measurements.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct WhereItFails {
     pub regimes: Vec<RegimeStats>,
     pub conditions: Vec<ConditionStats>,
@@ -127,7 +127,7 @@ pub struct WhereItFails {
 }
 
 /// The whole comparison.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Comparison {
     pub effects: Vec<EffectSpec>,
     pub chi2: f64,

@@ -79,7 +79,7 @@ const PROBE_FRACTION: f64 = 1e-3;
 const OVER_BUDGET: &str = "over the step budget";
 
 /// Options of a diagnosis (all optional in the request).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DiagnoseOptions {
     /// Effects to try (default: every registry effect not in the model).
@@ -226,16 +226,19 @@ impl DiagnoseOptions {
 }
 
 /// One fitted parameter.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct FittedParam {
     pub name: String,
     pub unit: String,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub value: f64,
     /// The search window.
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub min: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub max: f64,
     /// Whether the value sits on a bound (the optimum may lie beyond it).
     pub at_bound: bool,
@@ -251,7 +254,7 @@ pub struct FittedParam {
 }
 
 /// The result for one candidate effect or input.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CandidateResult {
     pub rank: usize,
     /// "effect" or "input".
@@ -265,33 +268,44 @@ pub struct CandidateResult {
     pub enable: EffectSpec,
     pub fitted: Vec<FittedParam>,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub chi2: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub reduced_chi2: f64,
     /// Normalised error left with the effect (same scale as the comparison's).
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub error_left: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub delta_chi2: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub delta_aic: f64,
     /// Effective dBIC (chi^2 scaled by n_eff / n, k ln n_eff).
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub delta_bic: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub share_of_misfit: f64,
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub n_eff: f64,
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub f_stat: f64,
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub p_value: f64,
     /// alpha / m: the p a candidate must beat.
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub p_threshold: f64,
     /// m: candidates tried (the Bonferroni count).
     #[serde(default)]
@@ -300,11 +314,13 @@ pub struct CandidateResult {
     /// (`null.rs`); NaN when the candidate was not refined.
     #[serde(default = "nan")]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub p_null: f64,
     /// lambda: the mean improvement per parameter this candidate finds on control
     /// pseudo-measurements (1 for white noise alone; more when it absorbs the packing scatter).
     #[serde(default = "nan")]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub null_scale: f64,
     /// Control pseudo-measurements behind `null_scale`.
     #[serde(default)]
@@ -312,6 +328,7 @@ pub struct CandidateResult {
     /// Goodness of fit of the candidate's residual (p of chi^2 n_eff / n on n_eff - k dof).
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub gof_p: f64,
     pub significant: bool,
     /// The best other tested candidate (effect or input, lowest effective dBIC), if any.
@@ -320,6 +337,7 @@ pub struct CandidateResult {
     /// This candidate's effective dBIC minus the best alternative's (negative: this one is better).
     #[serde(default = "nan")]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub delta_bic_vs_best_alternative: f64,
     /// Significant, and better than the best alternative by more than the tie margin
     /// (`verdict::EQUAL_DELTA_BIC`): the data prefer it to every other candidate.
@@ -332,6 +350,7 @@ pub struct CandidateResult {
     /// Best chi^2 at screening (fewer seeds).
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub screened_chi2: f64,
     /// Trials not run because they were over the step budget.
     #[serde(default)]
@@ -347,22 +366,28 @@ pub struct CandidateResult {
 }
 
 /// The whole diagnosis.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Diagnosis {
     pub model_effects: Vec<EffectSpec>,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub baseline_chi2: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub baseline_reduced_chi2: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub baseline_error: f64,
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub baseline_n_eff: f64,
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub baseline_gof_p: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub noise_level: f64,
     pub n: usize,
     #[serde(default)]
@@ -397,6 +422,7 @@ pub struct Diagnosis {
     pub discrimination: Option<Discrimination>,
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub false_alarm: f64,
     pub simulations: usize,
     #[serde(default)]

@@ -19,27 +19,31 @@ use serde_json::Value;
 const POINTS: usize = 40;
 
 /// Separation of two alternatives under one condition.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ConditionSeparation {
     pub condition: String,
     /// rms over the curve of the difference over its expected uncertainty.
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub rms_sigma: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub max_sigma: f64,
     pub note: Option<String>,
 }
 
 /// The discriminating measurement.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Discrimination {
     pub between: [String; 2],
     /// The condition where their predictions differ most.
     pub condition: String,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub separation_sigma: f64,
     /// Separation under the measured conditions.
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub measured_separation_sigma: f64,
     pub conditions: Vec<ConditionSeparation>,
     pub words: String,

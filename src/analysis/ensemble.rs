@@ -31,7 +31,7 @@ pub const MAX_SEEDS: usize = 16;
 pub const SD_WINDOW: usize = 3;
 
 /// How a prediction is made.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnsembleOptions {
     /// Packing seeds per prediction (1..=MAX_SEEDS; default 3).

@@ -24,16 +24,20 @@ pub const LEVEL: f64 = 0.95;
 pub const Q95: f64 = 3.841_458_820_694_124;
 
 /// One parameter's interval.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Interval {
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub lo: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub hi: f64,
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub level: f64,
     /// The chi^2 rise that bounds the interval (q n / n_eff max(1, s^2)).
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
     pub delta_chi2: f64,
     pub open_lo: bool,
     pub open_hi: bool,

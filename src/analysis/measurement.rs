@@ -48,7 +48,7 @@ pub const TABLE_Y: &[&str] = &[
 ];
 
 /// What was measured.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum MeasuredKind {
     /// A load curve: `y` against `x` along one test.
@@ -58,7 +58,7 @@ pub enum MeasuredKind {
 }
 
 /// Where the per-point uncertainty came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum UncertaintySource {
     /// A per-point column of the upload.
@@ -70,7 +70,7 @@ pub enum UncertaintySource {
 }
 
 /// A validated measurement.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Measurement {
     pub name: String,
     /// Spec fields of the test conditions (normalised names; no `effects`).

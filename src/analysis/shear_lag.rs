@@ -122,7 +122,7 @@ pub fn packing_constants_mpa(plan: &Plan) -> Option<(f64, f64)> {
 }
 
 /// The shear-lag reference of one MTCT specimen: both layouts with its geometry and glass model.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Reference {
     pub aligned_mpa: f64,
     pub offset_mpa: f64,

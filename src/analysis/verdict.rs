@@ -25,7 +25,7 @@ pub const MISFIT_P: f64 = 0.01;
 pub const EQUAL_DELTA_BIC: f64 = 2.0;
 
 /// Which of the five answers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum VerdictKind {
     NoEffectNeeded,

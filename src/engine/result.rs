@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Load-displacement curve, one entry per recorded point (force averaged over the interval).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Curve {
     /// Grip displacement, mm.
     pub displacement_mm: Vec<f64>,
@@ -17,7 +17,7 @@ pub struct Curve {
 }
 
 /// How the specimen failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum FailureMode {
     /// Glass-PVB bonds broke progressively; the interlayer still bridges.
@@ -29,7 +29,7 @@ pub enum FailureMode {
 }
 
 /// Scalar summary of a curve (definitions in `analysis::metrics` and the README).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Metrics {
     /// Least-squares slope of stress against strain over [0, window], MPa (the window of the
     /// linear-range criterion unless the spec fixes it; see `initial_modulus_criterion`).
@@ -63,7 +63,7 @@ pub struct Metrics {
 }
 
 /// The initial modulus over one fitting window [0, window_strain].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct WindowModulus {
     /// Upper end of the strain window.
     pub window_strain: f64,
@@ -72,7 +72,7 @@ pub struct WindowModulus {
 }
 
 /// Broken bonds by kind and cause, counted at the end of the run.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct BrokenBonds {
     pub pvb_pvb_tension: u64,
     pub pvb_pvb_shear: u64,
@@ -88,7 +88,7 @@ pub struct BrokenBonds {
 }
 
 /// Numerical health of the run.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Diagnostics {
     pub steps: u64,
     pub dt_s: f64,
@@ -129,7 +129,7 @@ pub struct Diagnostics {
 }
 
 /// Positions and bond states at one displacement, downsampled for drawing (paper Fig. 5).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Snapshot {
     pub displacement_mm: f64,
     /// Particle centres, mm (f32 to keep the JSON small).
@@ -146,7 +146,7 @@ pub struct Snapshot {
 }
 
 /// Everything one simulation returns.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct RunResult {
     pub engine_version: String,
     pub test: String,
@@ -167,7 +167,7 @@ pub struct RunResult {
 /// run goes on for 2 % of the travel to confirm the collapse; those records are the dynamic
 /// recoil of the torn halves against the moving grip (the force rings through negative
 /// values), not a load the specimen carries, so the curve stops at the failure record.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CurveEnd {
     /// `failure` (the curve's last point is the first point of the final collapse, at
     /// `metrics.failure_strain`) or `displacement_limit` (the whole record).

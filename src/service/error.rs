@@ -7,12 +7,12 @@
 //! tower-http make themselves (405, 408, 413 of a size limit) are rewritten into the same shape
 //! by [`json_errors`].
 
+use super::answers::{ErrorBody, ErrorDetail};
 use super::store::StoreError;
 use crate::input::SpecError;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde_json::json;
 
 /// An error answer of the API.
 #[derive(Debug, Clone, PartialEq)]
@@ -154,10 +154,13 @@ pub async fn json_errors(req: axum::extract::Request, next: axum::middleware::Ne
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let mut err = json!({"code": self.code, "message": self.message});
-        if let Some(f) = self.field {
-            err["field"] = json!(f);
-        }
-        (self.status, Json(json!({ "error": err }))).into_response()
+        let body = ErrorBody {
+            error: ErrorDetail {
+                code: self.code.to_string(),
+                field: self.field,
+                message: self.message,
+            },
+        };
+        (self.status, Json(body)).into_response()
     }
 }

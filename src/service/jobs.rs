@@ -2,6 +2,7 @@
 //! pagination, cancel. JSON shapes are those of notes/api-contract.md.
 
 use super::admission;
+use super::answers::{Job, JobCancelled, JobList, JobSubmitted, JobSummary};
 use super::error::ApiError;
 use super::extract::{Id, JsonBody, QueryParams};
 use super::job_types::{JobKind, JobStatus};
@@ -11,49 +12,54 @@ use crate::input::parse_spec;
 use axum::extract::State;
 use axum::http::StatusCode;
 use axum::Json;
-use serde_json::{json, Value};
+use serde_json::Value;
 
 /// Default and largest page size of `GET /api/jobs`.
 const DEFAULT_LIMIT: i64 = 50;
 const MAX_LIMIT: i64 = 1000;
 
-/// API JSON of a job; `result` only when asked for (single-job reads).
-pub fn job_json(j: JobRecord, with_result: bool) -> Result<Value, ApiError> {
-    let parse = |text: &str, what: &str| {
-        serde_json::from_str::<Value>(text).map_err(|e| {
-            ApiError::internal(format!("job {}: stored {what} is unreadable: {e}", j.id))
-        })
-    };
-    let mut v = json!({
-        "id": j.id,
-        "kind": j.kind,
-        "status": j.status,
-        "progress": j.progress,
-        "displacement_mm": j.displacement_mm,
-        "force_n": j.force_n,
-        "spec": parse(&j.payload, "spec")?,
-        "error": j.error,
-        "cached": j.cached,
-        "sweep_id": j.sweep_id,
-        "attempts": j.attempts,
-        "created_at": j.created_at,
-        "started_at": j.started_at,
-        "finished_at": j.finished_at,
-    });
-    if with_result {
-        v["result"] = match &j.result {
-            Some(t) => parse(t, "result")?,
+/// A stored JSON text of job `id` read back (500 if unreadable).
+fn parse_stored(id: i64, text: &str, what: &str) -> Result<Value, ApiError> {
+    serde_json::from_str::<Value>(text)
+        .map_err(|e| ApiError::internal(format!("job {id}: stored {what} is unreadable: {e}")))
+}
+
+/// API answer of a job without its result (the listing's entries).
+pub fn job_summary(j: &JobRecord) -> Result<JobSummary, ApiError> {
+    Ok(JobSummary {
+        attempts: j.attempts,
+        cached: j.cached,
+        created_at: j.created_at.clone(),
+        displacement_mm: j.displacement_mm,
+        error: j.error.clone(),
+        finished_at: j.finished_at.clone(),
+        force_n: j.force_n,
+        id: j.id,
+        kind: j.kind,
+        progress: j.progress,
+        spec: parse_stored(j.id, &j.payload, "spec")?,
+        started_at: j.started_at.clone(),
+        status: j.status,
+        sweep_id: j.sweep_id,
+    })
+}
+
+/// API answer of a job with its result (null until done).
+pub fn job_answer(j: &JobRecord) -> Result<Job, ApiError> {
+    Ok(Job {
+        job: job_summary(j)?,
+        result: match &j.result {
+            Some(t) => parse_stored(j.id, t, "result")?,
             None => Value::Null,
-        };
-    }
-    Ok(v)
+        },
+    })
 }
 
 /// `POST /api/jobs`: validate one spec and queue it (or answer from the cache).
 pub async fn submit(
     State(state): State<AppState>,
     JsonBody(spec): JsonBody,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<JobSubmitted>), ApiError> {
     let plan = parse_spec(&spec)?;
     admission::check_plan(&plan, &state.options().limits)?;
     let sub = blocking(&state, move |st| {
@@ -68,20 +74,27 @@ pub async fn submit(
     }
     Ok((
         StatusCode::ACCEPTED,
-        Json(json!({"id": sub.id, "status": sub.status, "cached": sub.cached})),
+        Json(JobSubmitted {
+            cached: sub.cached,
+            id: sub.id,
+            status: sub.status,
+        }),
     ))
 }
 
 /// `GET /api/jobs/{id}`.
-pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Job>, ApiError> {
     let job = blocking(&state, move |st| Ok(st.store().job(id, true)?))
         .await?
         .ok_or_else(|| ApiError::not_found("job", id))?;
-    Ok(Json(job_json(job, true)?))
+    Ok(Json(job_answer(&job)?))
 }
 
 /// `GET /api/jobs?status=&kind=&test=&sweep_id=&limit=&offset=` (newest first).
-pub async fn list(State(state): State<AppState>, q: QueryParams) -> Result<Json<Value>, ApiError> {
+pub async fn list(
+    State(state): State<AppState>,
+    q: QueryParams,
+) -> Result<Json<JobList>, ApiError> {
     q.only(&["status", "kind", "test", "sweep_id", "limit", "offset"])?;
     let filter = JobFilter {
         status: q
@@ -98,20 +111,29 @@ pub async fn list(State(state): State<AppState>, q: QueryParams) -> Result<Json<
     let (limit, offset) = (filter.limit, filter.offset);
     let (jobs, total) = blocking(&state, move |st| Ok(st.store().list_jobs(&filter)?)).await?;
     let jobs = jobs
-        .into_iter()
-        .map(|j| job_json(j, false))
+        .iter()
+        .map(job_summary)
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(Json(
-        json!({"jobs": jobs, "total": total, "limit": limit, "offset": offset}),
-    ))
+    Ok(Json(JobList {
+        jobs,
+        limit,
+        offset,
+        total,
+    }))
 }
 
 /// `POST /api/jobs/{id}/cancel`: 409 if the job already finished.
-pub async fn cancel(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn cancel(
+    State(state): State<AppState>,
+    Id(id): Id,
+) -> Result<Json<JobCancelled>, ApiError> {
     match blocking(&state, move |st| Ok(st.store().cancel(id)?)).await? {
         CancelOutcome::Cancelled => {
             state.signal_cancel(id);
-            Ok(Json(json!({"id": id, "status": JobStatus::Cancelled})))
+            Ok(Json(JobCancelled {
+                id,
+                status: JobStatus::Cancelled,
+            }))
         }
         CancelOutcome::NotFound => Err(ApiError::not_found("job", id)),
         CancelOutcome::AlreadyFinished(s) => Err(ApiError::conflict(format!(

@@ -8,6 +8,7 @@
 
 pub mod admission;
 pub mod analysis_jobs;
+pub mod answers;
 pub mod context;
 pub mod error;
 pub mod events;

@@ -13,6 +13,10 @@
 //! registered in the source is documented, and no undocumented method is answered.
 
 use serde_json::{json, Map, Value};
+use std::borrow::Cow;
+use utoipa::openapi::schema::{AnyOfBuilder, ObjectBuilder, Ref, Schema, Type};
+use utoipa::openapi::RefOr;
+use utoipa::{PartialSchema, ToSchema};
 
 /// `{"$ref": "#/components/schemas/<name>"}`.
 fn schema(name: &str) -> Value {
@@ -21,12 +25,7 @@ fn schema(name: &str) -> Value {
 
 /// A JSON answer with a named schema.
 fn ok(description: &str, name: &str) -> Value {
-    ok_inline(description, schema(name))
-}
-
-/// A JSON answer with an inline schema.
-fn ok_inline(description: &str, s: Value) -> Value {
-    json!({"description": description, "content": {"application/json": {"schema": s}}})
+    json!({"description": description, "content": {"application/json": {"schema": schema(name)}}})
 }
 
 /// A shared error answer (`components/responses`).
@@ -67,14 +66,6 @@ fn body(name: &str) -> Value {
     json!({"required": true, "content": {"application/json": {"schema": schema(name)}}})
 }
 
-fn ints() -> Value {
-    json!({"type": "array", "items": {"type": "integer", "format": "int64"}})
-}
-
-fn nums() -> Value {
-    json!({"type": "array", "items": {"type": "number"}})
-}
-
 fn status_enum() -> Value {
     json!({"type": "string", "enum": ["queued", "running", "done", "failed", "cancelled"]})
 }
@@ -97,7 +88,7 @@ pub fn document() -> Value {
     add_csv_negotiation(&mut paths);
     add_shared_errors(&mut paths);
     json!({
-        "openapi": "3.0.3",
+        "openapi": "3.1.0",
         "info": {"title": "fraglam", "version": crate::engine::ENGINE_VERSION,
             "description": "Local job service of fraglam, a 2D bonded-particle DEM of fractured laminated glass (Wang et al. 2022). Every error, the server's own 404/405/408/413 included, is {\"error\": {\"code\", \"message\", \"field\"?}} (schema Error). Any method not listed for a path is answered 405 with that shape and an Allow header; a path not listed under /api is answered 404 with code not_found by the /api fallback, whose message names the path and points here."},
         "paths": paths,
@@ -254,8 +245,7 @@ fn job_paths() -> Value {
         "/api/jobs/{id}/cancel": {"post": {
             "summary": "Cancel a queued or running job",
             "parameters": [id_param("Job")],
-            "responses": {"200": ok_inline("Cancelled", json!({"type": "object", "required": ["id", "status"],
-                "properties": {"id": {"type": "integer"}, "status": {"type": "string", "enum": ["cancelled"]}}})),
+            "responses": {"200": ok("Cancelled", "JobCancelled"),
                 "404": err("NotFound"), "409": err_because("`conflict`: the job already finished")}
         }},
         "/api/jobs/{id}/events": {"get": {
@@ -297,20 +287,14 @@ fn sweep_paths() -> Value {
         "/api/sweeps/{id}/cancel": {"post": {
             "summary": "Cancel every unfinished case of a sweep (a Slurm sweep's arrays with scancel)",
             "parameters": [id_param("Sweep")],
-            "responses": {"200": ok_inline("The jobs and arrays cancelled", json!({"type": "object", "properties": {
-                "id": {"type": "integer"}, "cancelled": ints(),
-                "slurm_arrays_cancelled": {"type": "array", "items": {"type": "object"}},
-                "errors": {"type": "array", "items": {"type": "string"}, "description": "scancel failures"}}})),
+            "responses": {"200": ok("The jobs and arrays cancelled", "SweepCancelled"),
                 "404": err("NotFound")}
         }},
         "/api/sweeps/{id}/resubmit": {"post": {
             "summary": "Run the failed and cancelled cases of a sweep again, with the sweep's executor",
             "description": "Only those cases; a case whose result is meanwhile in the cache is done at once. No body.",
             "parameters": [id_param("Sweep")],
-            "responses": {"200": ok_inline("The jobs queued again", json!({"type": "object", "properties": {
-                "id": {"type": "integer"}, "resubmitted": ints(),
-                "cached": {"type": "integer", "description": "Cases answered from the cache"},
-                "executor": {"type": "string", "enum": ["local", "slurm"]}}})),
+            "responses": {"200": ok("The jobs queued again", "SweepResubmitted"),
                 "404": err("NotFound"), "409": err_because("`conflict`: a Slurm array of this sweep is still running")}
         }}
     })
@@ -361,23 +345,21 @@ fn registry_paths() -> Value {
     json!({
         "/api/effects": {"get": {
             "summary": "The registry of physical effects (name, description, parameters with units, defaults, bounds, literature)",
-            "responses": {"200": ok_inline("Effects", json!({"type": "object", "required": ["effects"],
-                "properties": {"effects": {"type": "array", "items": {"type": "object"}}}}))}
+            "responses": {"200": ok("Effects", "Effects")}
         }},
         "/api/openapi.json": {"get": {
             "summary": "This document",
-            "responses": {"200": ok_inline("OpenAPI 3.0 document", json!({"type": "object"}))}
+            "responses": {"200": ok("OpenAPI 3.1 document", "OpenApiDocument")}
         }}
     })
 }
 
 /// A listing of stored documents (measurements, models, studies).
-fn doc_list(summary: &str, key: &str) -> Value {
+fn doc_list(summary: &str, name: &str) -> Value {
     json!({
         "summary": summary,
         "parameters": page_params(100),
-        "responses": {"200": ok_inline("Newest first", json!({"type": "object", "required": [key],
-            "properties": {key: {"type": "array", "items": schema("DocumentSummary")}}}))}
+        "responses": {"200": ok("Newest first", name)}
     })
 }
 
@@ -414,8 +396,8 @@ fn measurement_upload() -> Value {
 /// The validation loop's routes (`service::validation`).
 fn validation_paths() -> Value {
     json!({
-        "/api/measurements": {"post": measurement_upload(), "get": doc_list("List measurements", "measurements")},
-        "/api/measurements/{id}": {"get": read_one("One measurement: conditions, points and uncertainty", "Measurement", "Measurement")},
+        "/api/measurements": {"post": measurement_upload(), "get": doc_list("List measurements", "MeasurementList")},
+        "/api/measurements/{id}": {"get": read_one("One measurement: conditions, points and uncertainty", "Measurement", "MeasurementRecord")},
         "/api/models": {
             "post": {
                 "summary": "Create a model: a named set of enabled effects (a version of the physics)",
@@ -423,7 +405,7 @@ fn validation_paths() -> Value {
                 "requestBody": body("ModelRequest"),
                 "responses": {"201": ok("Created", "Model")}
             },
-            "get": doc_list("List models", "models")
+            "get": doc_list("List models", "ModelList")
         },
         "/api/models/{id}": {"get": read_one("One model", "Model", "Model")},
         "/api/studies": {
@@ -432,7 +414,7 @@ fn validation_paths() -> Value {
                 "requestBody": body("StudyRequest"),
                 "responses": {"201": ok("Created", "StudyCreated")}
             },
-            "get": doc_list("List studies", "studies")
+            "get": doc_list("List studies", "StudyList")
         },
         "/api/studies/{id}": {"get": read_one("A study: every model version with its error, the overlay of model and measured curves, residuals, and the diagnoses", "Study", "Study")},
         "/api/studies/{id}/versions": {"post": {
@@ -458,9 +440,193 @@ fn validation_paths() -> Value {
     })
 }
 
-/// `components/schemas`: the generated spec, then the request and answer shapes.
+// ---- components ----
+
+/// The schemas written here by hand, each because no Rust type carries the shape; every other
+/// schema in `components/schemas` is derived from the type the handler serialises or the
+/// request struct it reads (`utoipa::ToSchema`, [`derived_schemas`]). `tests/openapi.rs` checks
+/// that every JSON request and answer of the document uses one or the other.
+pub const HAND_SCHEMAS: [(&str, &str); 8] = [
+    (
+        "Spec",
+        "generated from the spec field table (input::spec_json_schema)",
+    ),
+    ("SweepBase", "Spec without the required test"),
+    (
+        "Effect",
+        "one effect entry of Spec, from the effect registry",
+    ),
+    (
+        "SweepRequest",
+        "read as JSON by sweep::table::expand (any spec field path as a key)",
+    ),
+    (
+        "MeasurementUpload",
+        "read as JSON by analysis::measurement::parse_upload_json",
+    ),
+    (
+        "Table",
+        "export::Table, written as {columns, rows} of scalars",
+    ),
+    (
+        "Effects",
+        "the engine's effect registry (src/engine/effects), not a service type",
+    ),
+    ("OpenApiDocument", "this document"),
+];
+
+/// `Option<T>` where T is a named schema: the field is the schema or null (serde writes None
+/// as null; derived `Option` fields of a struct type get this shape from utoipa too).
+fn ref_or_null(names: &[&str]) -> RefOr<Schema> {
+    let mut any = AnyOfBuilder::new();
+    for n in names {
+        any = any.item(Ref::from_schema_name(*n));
+    }
+    any.item(ObjectBuilder::new().schema_type(Type::Null))
+        .into()
+}
+
+/// `Job.result`: a simulation's RunResult, a comparison or a diagnosis, or null before done.
+pub fn job_result_schema() -> RefOr<Schema> {
+    ref_or_null(&["RunResult", "Comparison", "Diagnosis"])
+}
+
+/// `AnalysisJob.result`: the comparison or the diagnosis, or null before done.
+pub fn analysis_result_schema() -> RefOr<Schema> {
+    ref_or_null(&["Comparison", "Diagnosis"])
+}
+
+/// An effect entry of a request: the `Effect` schema of the field table.
+impl PartialSchema for crate::input::EffectSpec {
+    fn schema() -> RefOr<Schema> {
+        Ref::from_schema_name("Effect").into()
+    }
+}
+impl ToSchema for crate::input::EffectSpec {
+    fn name() -> Cow<'static, str> {
+        Cow::Borrowed("Effect")
+    }
+}
+
+/// A request's name ([`crate::service::extract::Name`]).
+impl PartialSchema for crate::service::extract::Name {
+    fn schema() -> RefOr<Schema> {
+        ObjectBuilder::new()
+            .schema_type(Type::String)
+            .min_length(Some(1))
+            .max_length(Some(crate::service::extract::MAX_NAME_CHARS))
+            .description(Some("Blanks around it are removed"))
+            .into()
+    }
+}
+impl ToSchema for crate::service::extract::Name {}
+
+/// Add `T`'s schema and every schema it refers to.
+fn collect<T: ToSchema>(out: &mut Vec<(String, RefOr<Schema>)>) {
+    out.push((T::name().into_owned(), T::schema()));
+    T::schemas(out);
+}
+
+/// Every derived schema by name: the answer types (`service::answers`), the results they carry
+/// (`engine::RunResult`, the comparison and the diagnosis) and the request structs. Two types
+/// with one name but different schemas would overwrite each other: the second is returned in
+/// `Err` (checked by the test).
+pub fn derived_schemas() -> Result<Map<String, Value>, String> {
+    use crate::service::answers as a;
+    use crate::service::validation::{analyses, models, studies};
+    let mut all = vec![];
+    collect::<a::ErrorBody>(&mut all);
+    collect::<a::JobSubmitted>(&mut all);
+    collect::<a::JobSummary>(&mut all);
+    collect::<a::Job>(&mut all);
+    collect::<a::JobList>(&mut all);
+    collect::<a::JobCancelled>(&mut all);
+    collect::<crate::engine::RunResult>(&mut all);
+    collect::<a::SweepSubmitted>(&mut all);
+    collect::<a::SweepResubmitted>(&mut all);
+    collect::<a::SweepCancelled>(&mut all);
+    collect::<a::SweepSummary>(&mut all);
+    collect::<a::SweepList>(&mut all);
+    collect::<a::Sweep>(&mut all);
+    collect::<a::Curves>(&mut all);
+    collect::<a::MeasurementList>(&mut all);
+    collect::<a::ModelList>(&mut all);
+    collect::<a::StudyList>(&mut all);
+    collect::<a::MeasurementSummary>(&mut all);
+    collect::<a::MeasurementView>(&mut all);
+    collect::<a::Model>(&mut all);
+    collect::<a::StudyCreated>(&mut all);
+    collect::<a::VersionAdded>(&mut all);
+    collect::<a::AnalysisQueued>(&mut all);
+    collect::<a::AnalysisJob>(&mut all);
+    collect::<a::Study>(&mut all);
+    collect::<crate::analysis::compare::Comparison>(&mut all);
+    collect::<crate::analysis::diagnose::Diagnosis>(&mut all);
+    collect::<models::ModelRequest>(&mut all);
+    collect::<studies::StudyRequest>(&mut all);
+    collect::<studies::VersionRequest>(&mut all);
+    collect::<analyses::ComparisonRequest>(&mut all);
+    collect::<analyses::DiagnosisRequest>(&mut all);
+    let mut out = Map::new();
+    for (name, s) in all {
+        if name == "Effect" {
+            continue; // the field table's (HAND_SCHEMAS)
+        }
+        let v = serde_json::to_value(&s).map_err(|e| e.to_string())?;
+        match out.get(&name) {
+            Some(old) if *old != v => return Err(format!("two schemas named {name}")),
+            _ => {
+                out.insert(name, v);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The spec schema of the field table (written in the OpenAPI 3.0 dialect) in the JSON Schema
+/// 2020-12 dialect of OpenAPI 3.1 that the derived schemas use: `nullable: true` becomes a
+/// `null` type, a boolean `exclusiveMinimum` the number it excludes. Nothing else changes.
+pub fn json_schema_2020(v: &Value) -> Value {
+    match v {
+        Value::Object(o) => {
+            let mut out: Map<String, Value> = o
+                .iter()
+                .map(|(k, x)| (k.clone(), json_schema_2020(x)))
+                .collect();
+            if out.remove("nullable") == Some(Value::Bool(true)) {
+                match out.get("type").cloned() {
+                    Some(Value::String(t)) => {
+                        out.insert("type".into(), json!([t, "null"]));
+                    }
+                    Some(Value::Array(mut ts)) => {
+                        ts.push(json!("null"));
+                        out.insert("type".into(), Value::Array(ts));
+                    }
+                    _ => {
+                        // a typeless schema (e.g. an enum): add null to its values
+                        if let Some(Value::Array(e)) = out.get_mut("enum") {
+                            e.push(Value::Null);
+                        }
+                    }
+                }
+            }
+            if out.get("exclusiveMinimum") == Some(&Value::Bool(true)) {
+                if let Some(m) = out.remove("minimum") {
+                    out.insert("exclusiveMinimum".into(), m);
+                }
+            } else if out.get("exclusiveMinimum") == Some(&Value::Bool(false)) {
+                out.remove("exclusiveMinimum");
+            }
+            Value::Object(out)
+        }
+        Value::Array(a) => Value::Array(a.iter().map(json_schema_2020).collect()),
+        x => x.clone(),
+    }
+}
+
+/// `components/schemas`: the derived ones and [`HAND_SCHEMAS`].
 fn schemas() -> Value {
-    let spec = crate::input::spec_json_schema();
+    let spec = json_schema_2020(&crate::input::spec_json_schema());
     // a sweep's base: the same fields, `test` optional (it defaults to mtct)
     let mut base = spec.clone();
     if let Some(o) = base.as_object_mut() {
@@ -469,208 +635,58 @@ fn schemas() -> Value {
         o.insert("description".into(), json!("The spec every case starts from: the fields of Spec (same table, same bounds), all optional; test defaults to mtct. Fields that do not apply to the test are rejected."));
     }
     let effect = spec["properties"]["effects"]["items"].clone();
-    let mut out = Map::new();
-    out.insert("Error".into(), error_schema());
+    // a name clash is a programming error the test reports; the document stays servable
+    let mut out = derived_schemas().unwrap_or_default();
     out.insert("Spec".into(), spec);
     out.insert("SweepBase".into(), base);
     out.insert("Effect".into(), effect);
-    for group in [job_schemas(), sweep_schemas(), validation_schemas()] {
-        if let Value::Object(g) = group {
-            out.extend(g);
-        }
-    }
+    out.insert("SweepRequest".into(), sweep_request_schema());
+    out.insert("MeasurementUpload".into(), measurement_upload_schema());
+    out.insert("Table".into(), json!({"type": "object", "required": ["columns", "rows"], "description": "An export table: column names with units, rows of scalars (null = empty)",
+        "properties": {"columns": {"type": "array", "items": {"type": "string"}},
+            "rows": {"type": "array", "items": {"type": "array", "items": {"type": ["string", "number", "integer", "boolean", "null"]}}}}}));
+    out.insert("Effects".into(), json!({"type": "object", "required": ["effects"], "properties": {"effects": {"type": "array",
+        "description": "One entry per effect: name, description, class, parameters (name, unit, default, bounds), literature",
+        "items": {"type": "object", "required": ["name"], "properties": {"name": {"type": "string"}}}}}}));
+    out.insert(
+        "OpenApiDocument".into(),
+        json!({"type": "object", "required": ["openapi", "paths"]}),
+    );
     Value::Object(out)
 }
 
-fn error_schema() -> Value {
-    json!({"type": "object", "required": ["error"], "additionalProperties": false, "properties": {"error": {
-        "type": "object", "required": ["code", "message"], "additionalProperties": false, "properties": {
-            "code": {"type": "string", "description": "Stable snake_case code: bad_request, malformed_json, bad_query, bad_body, bad_path, unauthorized, forbidden_origin, not_found, method_not_allowed, request_timeout, conflict, payload_too_large, unsupported_media_type, misdirected_request, invalid_spec, invalid_measurement, invalid_csv, over_limit, internal, storage_full"},
-            "message": {"type": "string"},
-            "field": {"type": "string", "description": "JSON path of the offending field or the query parameter"}}}}})
-}
-
-/// Jobs and results (shape of `service::jobs::job_json` and `engine::RunResult`).
-fn job_schemas() -> Value {
-    json!({
-        "JobSubmitted": {"type": "object", "required": ["id", "status", "cached"], "properties": {"id": {"type": "integer"},
-            "status": {"type": "string", "enum": ["queued", "done"]}, "cached": {"type": "boolean"}}},
-        "JobSummary": {"type": "object", "properties": {
-            "id": {"type": "integer"}, "kind": {"type": "string", "enum": ["simulation", "comparison", "diagnosis"]}, "status": status_enum(),
-            "progress": {"type": "number", "minimum": 0, "maximum": 1},
-            "displacement_mm": {"type": "number", "nullable": true}, "force_n": {"type": "number", "nullable": true},
-            "spec": {"type": "object", "description": "The payload as submitted"},
-            "error": {"type": "string", "nullable": true}, "cached": {"type": "boolean"},
-            "sweep_id": {"type": "integer", "nullable": true}, "attempts": {"type": "integer"},
-            "created_at": {"type": "string", "format": "date-time"},
-            "started_at": {"type": "string", "format": "date-time", "nullable": true},
-            "finished_at": {"type": "string", "format": "date-time", "nullable": true}}},
-        "Job": {"allOf": [schema("JobSummary"), {"type": "object", "properties": {
-            "result": {"nullable": true, "allOf": [schema("RunResult")],
-                "description": "When done: the RunResult of a simulation, the output of other kinds"}}}]},
-        "JobList": {"type": "object", "properties": {"jobs": {"type": "array", "items": schema("JobSummary")},
-            "total": {"type": "integer"}, "limit": {"type": "integer"}, "offset": {"type": "integer"}}},
-        "RunResult": {"type": "object", "description": "Result of one simulation (src/engine/result.rs)", "properties": {
-            "engine_version": {"type": "string"}, "test": {"type": "string"},
-            "curve": schema("Curve"), "metrics": schema("Metrics"),
-            "broken_bonds": {"type": "object"}, "debonded_length_mm": {"type": "number"}, "diagnostics": {"type": "object"},
-            "snapshots": {"type": "array", "items": {"type": "object", "properties": {
-                "displacement_mm": {"type": "number"}, "x_mm": nums(), "y_mm": nums(), "r_mm": nums(),
-                "material": {"type": "array", "items": {"type": "integer"}, "description": "0 glass, 1 PVB"},
-                "broken": {"type": "array", "items": nums()}, "broken_kind": {"type": "array", "items": {"type": "integer"}},
-                "fragments": {"type": "array", "items": nums()}}}}}},
-        "Curve": {"type": "object", "properties": {"displacement_mm": nums(), "force_n": nums(), "strain": nums(), "stress_mpa": nums()}},
-        "Metrics": {"type": "object", "properties": {
-            "initial_modulus_mpa": {"type": "number"}, "peak_stress_mpa": {"type": "number"},
-            "plateau_stress_mpa": {"type": "number", "nullable": true}, "plateau_force_n": {"type": "number", "nullable": true},
-            "failure_mode": {"type": "string", "enum": ["delamination", "interlayer_tearing", "none"]},
-            "initial_modulus_criterion": {"type": "string", "description": "How E0 was fitted (README, Modelling conventions)"},
-            "initial_modulus_event_strain": {"type": "number", "nullable": true, "description": "Strain of the first bond broken during loading"},
-            "initial_modulus_by_window": {"type": "array", "items": {"type": "object", "properties": {
-                "window_strain": {"type": "number"}, "initial_modulus_mpa": {"type": "number"}}}}}},
-        "Table": {"type": "object", "required": ["columns", "rows"], "description": "An export table: column names with units, rows of scalars (null = empty)",
-            "properties": {"columns": {"type": "array", "items": {"type": "string"}},
-                "rows": {"type": "array", "items": {"type": "array", "items": {"nullable": true}}}}}
-    })
-}
-
-/// The sweep request (`service::sweep::table::expand`, `parse_request`) and its answers.
-fn sweep_schemas() -> Value {
+/// The sweep request, read as JSON by `service::sweep::table::expand` and `parse_request`.
+fn sweep_request_schema() -> Value {
     let values =
         json!({"type": "array", "minItems": 1, "items": {}, "description": "Values of one field"});
     let row = json!({"type": "object", "description": "One case: field path -> value", "additionalProperties": true});
-    json!({
-        "SweepRequest": {"type": "object", "additionalProperties": false,
-            "description": "A base spec plus a grid (every combination of the listed values of any spec field: `seed`, `speed_mm_s`, `temperature_c`, `pvb.kratio`, `effects.<name>.<param>`, ...) or a table (`rows` as JSON objects or `table` as CSV text, one case per row), optionally times `seeds` packing seeds; at most 1000 cases. Give a grid or a table, not both; `seeds` and a varied `seed`, not both.",
-            "properties": {
-                "name": {"type": "string", "maxLength": 200},
-                "base": schema("SweepBase"),
-                "grid": {"type": "object", "minProperties": 1, "description": "Field path -> values (fields in name order, the first outermost)", "additionalProperties": values},
-                "rows": {"type": "array", "minItems": 1, "items": row},
-                "table": {"type": "string", "description": "CSV: a header of field paths, one case per line; empty cells keep the base value; `#` lines are comments"},
-                "seeds": {"type": "integer", "minimum": 1, "maximum": 100, "description": "Ensemble size: each case runs with packing seeds base.seed (default 1), +1, ..."},
-                "executor": {"type": "string", "enum": ["local", "slurm"], "default": "local"},
-                "slurm": {"type": "object", "additionalProperties": false, "description": "Only with executor slurm (docs/slurm.md)", "properties": {
-                    "partition": {"type": "string"}, "time": {"type": "string", "description": "Slurm time limit, e.g. 01:00:00"},
-                    "cpus_per_task": {"type": "integer", "minimum": 1, "maximum": 100000},
-                    "max_parallel": {"type": "integer", "minimum": 1, "maximum": 100000},
-                    "sbatch_args": {"type": "array", "items": {"type": "string", "pattern": "^-"}}}},
-                "n50": {"type": "array", "minItems": 1, "items": {"type": "number"}, "description": "Shorthand for grid.n50"},
-                "cracks": {"type": "array", "minItems": 1, "items": {"type": "string", "enum": ["aligned", "offset"]}, "description": "Shorthand for grid.cracks"},
-                "adhesion": {"type": "array", "minItems": 1, "items": {"type": "string", "enum": ["calibrated", "shared_nodes"]}, "description": "Shorthand for grid.adhesion"}}},
-        "SweepSubmitted": {"type": "object", "properties": {"id": {"type": "integer"}, "jobs": ints(), "cases": {"type": "integer"},
-            "cached": {"type": "integer", "description": "Cases answered from the cache"}, "executor": {"type": "string", "enum": ["local", "slurm"]}}},
-        "SweepSummary": {"type": "object", "properties": {"id": {"type": "integer"}, "name": {"type": "string", "nullable": true},
-            "created_at": {"type": "string", "format": "date-time"}, "cases": {"type": "integer"}, "counts": schema("StatusCounts")}},
-        "StatusCounts": {"type": "object", "properties": {"queued": {"type": "integer"}, "running": {"type": "integer"},
-            "done": {"type": "integer"}, "failed": {"type": "integer"}, "cancelled": {"type": "integer"}}},
-        "SweepList": {"type": "object", "properties": {"sweeps": {"type": "array", "items": schema("SweepSummary")},
-            "limit": {"type": "integer"}, "offset": {"type": "integer"}}},
-        "Summary": {"type": "object", "description": "Mean, sample standard deviation (null for one value), range and count", "properties": {
-            "mean": {"type": "number"}, "sd": {"type": "number", "nullable": true}, "min": {"type": "number"}, "max": {"type": "number"}, "n": {"type": "integer"}}},
-        "Sweep": {"allOf": [schema("SweepSummary"), {"type": "object", "properties": {
-            "executor": {"type": "string", "enum": ["local", "slurm"]}, "progress": {"type": "number", "minimum": 0, "maximum": 1},
-            "cases": {"type": "array", "items": {"type": "object", "properties": {
-                "job_id": {"type": "integer"}, "label": {"type": "string"}, "group": {"type": "string", "description": "The label without the seed"},
-                "params": {"type": "object", "description": "The varied fields and this case's values"},
-                "test": {"type": "string"}, "seed": {"type": "integer"},
-                "n50": {"type": "number"}, "cracks": {"type": "string"}, "adhesion": {"type": "string"},
-                "status": status_enum(), "progress": {"type": "number"},
-                "metrics": {"nullable": true, "allOf": [schema("Metrics")]},
-                "error": {"type": "string", "nullable": true}}}},
-            "groups": {"type": "array", "description": "Ensemble groups: cases that differ only in seed", "items": {"type": "object", "properties": {
-                "label": {"type": "string"}, "params": {"type": "object"}, "seeds": ints(), "cases": {"type": "integer"}, "done": {"type": "integer"},
-                "metrics": {"type": "object", "additionalProperties": schema("Summary")}}}},
-            "modulus_curves": {"type": "array", "description": "Initial modulus against N50 per (cracks, adhesion, other varied fields) series; MTCT cases only, N50 ascending (the paper's Fig. 7)",
-                "items": {"type": "object", "properties": {"cracks": {"type": "string"}, "adhesion": {"type": "string"}, "series": {"type": "string"},
-                    "n50": nums(), "initial_modulus_mpa": nums(),
-                    "initial_modulus_sd_mpa": {"type": "array", "items": {"type": "number", "nullable": true}},
-                    "n": ints()}}},
-            "modulus_ratios": {"type": "array", "description": "Offset/aligned initial-modulus ratio per adhesion series and N50: ratio of the means, mean +- sd of per-seed ratios, the shear-lag ratio, and the same per fitting window", "items": {"type": "object"}},
-            "slurm_arrays": {"type": "array", "description": "Slurm sweeps only", "items": {"type": "object", "properties": {
-                "job_id": {"type": "string"}, "dir": {"type": "string"}, "state": {"type": "string"}}}}}}]},
-        "Curves": {"type": "object", "properties": {"curves": {"type": "array", "items": {"type": "object", "properties": {
-            "job_id": {"type": "integer"}, "n50": {"type": "number"}, "cracks": {"type": "string"}, "adhesion": {"type": "string"},
-            "label": {"type": "string", "nullable": true}, "group": {"type": "string", "nullable": true},
-            "strain": nums(), "stress_mpa": nums(), "displacement_mm": nums(), "force_n": nums()}}}}}
-    })
+    json!({"type": "object", "additionalProperties": false,
+        "description": "A base spec plus a grid (every combination of the listed values of any spec field: `seed`, `speed_mm_s`, `temperature_c`, `pvb.kratio`, `effects.<name>.<param>`, ...) or a table (`rows` as JSON objects or `table` as CSV text, one case per row), optionally times `seeds` packing seeds; at most 1000 cases. Give a grid or a table, not both; `seeds` and a varied `seed`, not both.",
+        "properties": {
+            "name": {"type": "string", "maxLength": 200},
+            "base": schema("SweepBase"),
+            "grid": {"type": "object", "minProperties": 1, "description": "Field path -> values (fields in name order, the first outermost)", "additionalProperties": values},
+            "rows": {"type": "array", "minItems": 1, "items": row},
+            "table": {"type": "string", "description": "CSV: a header of field paths, one case per line; empty cells keep the base value; `#` lines are comments"},
+            "seeds": {"type": "integer", "minimum": 1, "maximum": 100, "description": "Ensemble size: each case runs with packing seeds base.seed (default 1), +1, ..."},
+            "executor": {"type": "string", "enum": ["local", "slurm"], "default": "local"},
+            "slurm": {"type": "object", "additionalProperties": false, "description": "Only with executor slurm (docs/slurm.md)", "properties": {
+                "partition": {"type": "string"}, "time": {"type": "string", "description": "Slurm time limit, e.g. 01:00:00"},
+                "cpus_per_task": {"type": "integer", "minimum": 1, "maximum": 100000},
+                "max_parallel": {"type": "integer", "minimum": 1, "maximum": 100000},
+                "sbatch_args": {"type": "array", "items": {"type": "string", "pattern": "^-"}}}},
+            "n50": {"type": "array", "minItems": 1, "items": {"type": "number"}, "description": "Shorthand for grid.n50"},
+            "cracks": {"type": "array", "minItems": 1, "items": {"type": "string", "enum": ["aligned", "offset"]}, "description": "Shorthand for grid.cracks"},
+            "adhesion": {"type": "array", "minItems": 1, "items": {"type": "string", "enum": ["calibrated", "shared_nodes"]}, "description": "Shorthand for grid.adhesion"}}})
 }
 
-/// The validation loop's request structs (`service::validation`) and answers.
-fn validation_schemas() -> Value {
-    let name = json!({"type": "string", "minLength": 1, "maxLength": 200});
-    let id = json!({"type": "integer", "format": "int64"});
-    json!({
-        "DocumentSummary": {"type": "object", "properties": {"id": id, "name": {"type": "string"},
-            "created_at": {"type": "string", "format": "date-time"}, "updated_at": {"type": "string", "format": "date-time"}}},
-        "MeasurementUpload": {"type": "object", "required": ["name", "conditions"], "additionalProperties": false,
-            "description": "Exactly one of csv or columns",
-            "properties": {"name": name,
-                "conditions": {"type": "object", "additionalProperties": true, "description": "The test's conditions: test, n50, cracks, adhesion, speed_mm_s, temperature_c, ... (spec field names)"},
-                "csv": {"type": "string", "description": "CSV text, header row with units (see POST /api/measurements)"},
-                "columns": {"type": "object", "additionalProperties": nums(), "description": "Column name with unit -> values"},
-                "uncertainty": {"type": "number", "nullable": true, "description": "Standard deviation of every point, in the y column's unit"}}},
-        "MeasurementSummary": {"type": "object", "properties": {"id": id, "name": {"type": "string"},
-            "kind": {"type": "string"}, "x_name": {"type": "string"}, "y_name": {"type": "string"}, "points": {"type": "integer"},
-            "uncertainty_source": {"type": "string"}, "conditions": {"type": "object"}}},
-        "Measurement": {"type": "object", "properties": {"id": id, "name": {"type": "string"}, "conditions": {"type": "object"},
-            "kind": {"type": "string"}, "x_name": {"type": "string"}, "y_name": {"type": "string"},
-            "x": nums(), "y": nums(), "sd": nums(), "uncertainty_source": {"type": "string"}}},
-        "ModelRequest": {"type": "object", "required": ["name"], "additionalProperties": false, "properties": {
-            "name": name, "effects": {"type": "array", "items": schema("Effect"), "default": []},
-            "parent": {"type": "integer", "nullable": true, "description": "The model this one is a version of"}}},
-        "Model": {"type": "object", "properties": {"id": id, "name": {"type": "string"},
-            "effects": {"type": "array", "items": schema("Effect")}, "parent": {"type": "integer", "nullable": true},
-            "origin": {"type": "string", "nullable": true, "description": "e.g. `diagnosis 7: edge_debond`"}}},
-        "StudyRequest": {"type": "object", "required": ["name", "measurements"], "additionalProperties": false, "properties": {
-            "name": name, "measurements": {"type": "array", "minItems": 1, "items": id},
-            "models": {"type": "array", "items": id, "default": [], "description": "A comparison is queued per model"},
-            "seeds": {"type": "integer", "minimum": 1, "maximum": 16, "description": "Packing seeds per prediction (ensemble size), default 3; used by the study's comparisons and diagnoses"},
-            "first_seed": {"type": "integer", "minimum": 0, "description": "First packing seed of the ensemble"}}},
-        "StudyCreated": {"type": "object", "properties": {"id": id, "name": {"type": "string"}, "measurements": ints(),
-            "comparisons": {"type": "array", "items": id, "description": "Ids of the comparison jobs queued"}}},
-        "Study": {"type": "object", "properties": {"id": id, "name": {"type": "string"},
-            "seeds": {"type": "integer", "description": "The study's ensemble size"}, "first_seed": {"type": "integer"},
-            "measurements": {"type": "array", "description": "Measured points with uncertainty and, per version, the model on those points, its whole curve and the residuals", "items": {"type": "object"}},
-            "versions": {"type": "array", "items": {"type": "object", "properties": {
-                "version": {"type": "integer"}, "model_id": id, "model_name": {"type": "string", "nullable": true},
-                "comparison_id": id, "status": status_enum(), "progress": {"type": "number", "nullable": true},
-                "error": {"type": "number", "nullable": true, "description": "Normalised error once the comparison is done"},
-                "chi2": {"type": "number", "nullable": true}, "reduced_chi2": {"type": "number", "nullable": true},
-                "verdict": {"type": "string", "nullable": true}}}},
-            "diagnoses": {"type": "array", "items": {"type": "object"}}}},
-        "VersionRequest": {"type": "object", "additionalProperties": false,
-            "description": "Exactly one of {model_id}, {name, effects, parent?} or {from_diagnosis, effect?}",
-            "properties": {"model_id": id, "from_diagnosis": id,
-                "effect": {"type": "string", "description": "With from_diagnosis: the candidate to add instead of the top significant one"},
-                "name": name, "effects": {"type": "array", "items": schema("Effect")}, "parent": id}},
-        "VersionAdded": {"type": "object", "properties": {"study_id": id, "model_id": id, "comparison_id": id,
-            "version": {"type": "integer", "nullable": true}}},
-        "ComparisonRequest": {"type": "object", "required": ["model_id"], "additionalProperties": false,
-            "description": "model_id with either study_id or measurements",
-            "properties": {"model_id": id, "study_id": id, "measurements": {"type": "array", "minItems": 1, "items": id},
-            "seeds": {"type": "integer", "minimum": 1, "maximum": 16, "description": "Packing seeds per prediction (ensemble size)"},
-            "first_seed": {"type": "integer", "minimum": 0, "description": "First packing seed of the ensemble"}}},
-        "DiagnosisRequest": {"type": "object", "required": ["study_id", "model_id"], "additionalProperties": false, "properties": {
-            "study_id": id, "model_id": id,
-            "candidates": {"type": "array", "items": {"type": "string"}, "description": "Effect names (default: every registry effect the model lacks)"},
-            "bounds": {"type": "object", "description": "effect -> parameter -> [min, max]", "additionalProperties": {"type": "object",
-                "additionalProperties": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}}},
-            "grid_points": {"type": "integer", "minimum": 0}, "refine_iterations": {"type": "integer", "minimum": 0},
-            "refine_top": {"type": "integer", "minimum": 0},
-            "inputs": {"type": "array", "items": {"type": "string"}, "description": "Input parameters to test as the missing cause"},
-            "seeds": {"type": "integer", "minimum": 0, "description": "Packing seeds per prediction"},
-            "first_seed": {"type": "integer", "minimum": 0}, "screen_seeds": {"type": "integer", "minimum": 0},
-            "step_budget_factor": {"type": "number"}, "false_alarm": {"type": "number"},
-            "discriminate": {"type": "boolean"},
-            "null_seeds": {"type": "integer", "minimum": 2, "maximum": 32, "description": "Control pseudo-measurements (baseline on other packing seeds plus noise) that calibrate the null distribution of each candidate's improvement (default 8)"}}},
-        "AnalysisQueued": {"type": "object", "properties": {"id": id,
-            "kind": {"type": "string", "enum": ["comparison", "diagnosis"]}, "status": {"type": "string", "enum": ["queued"]}}},
-        "AnalysisJob": {"type": "object", "properties": {"id": id,
-            "kind": {"type": "string", "enum": ["comparison", "diagnosis"]}, "status": status_enum(),
-            "progress": {"type": "number"}, "request": {"type": "object"},
-            "result": {"type": "object", "nullable": true, "description": "When done: the comparison or the diagnosis"},
-            "error": {"type": "string", "nullable": true},
-            "created_at": {"type": "string"}, "started_at": {"type": "string", "nullable": true}, "finished_at": {"type": "string", "nullable": true}}}
-    })
+/// The JSON upload of a measurement, read by `analysis::measurement::parse_upload_json`.
+fn measurement_upload_schema() -> Value {
+    json!({"type": "object", "required": ["name", "conditions"], "additionalProperties": false,
+        "description": "Exactly one of csv or columns",
+        "properties": {"name": {"type": "string", "minLength": 1, "maxLength": 200},
+            "conditions": {"type": "object", "additionalProperties": true, "description": "The test's conditions: test, n50, cracks, adhesion, speed_mm_s, temperature_c, ... (spec field names)"},
+            "csv": {"type": "string", "description": "CSV text, header row with units (see POST /api/measurements)"},
+            "columns": {"type": "object", "additionalProperties": {"type": "array", "items": {"type": "number"}}, "description": "Column name with unit -> values"},
+            "uncertainty": {"type": ["number", "null"], "description": "Standard deviation of every point, in the y column's unit"}}})
 }

@@ -14,7 +14,7 @@ pub const MODEL: &str = "model";
 pub const STUDY: &str = "study";
 
 /// A model: a named set of enabled effects (a version of the physics).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ModelDoc {
     pub name: String,
     pub effects: Vec<EffectSpec>,

@@ -10,11 +10,14 @@ pub mod stats;
 pub mod table;
 
 use super::admission;
+use super::answers::{
+    CaseCurve, Curves, SlurmArray, StatusCounts, Sweep, SweepCancelled, SweepCase, SweepList,
+    SweepResubmitted, SweepSubmitted, SweepSummary,
+};
 use super::error::ApiError;
 use super::extract::{Id, JsonBody, Name, QueryParams};
 use super::store::{
-    cache_key, slurm_worker, CaseInfo, CaseRecord, Finish, NewSimulation, NewSweepCase,
-    SweepRecord, STATUSES,
+    cache_key, slurm_worker, CaseInfo, CaseRecord, Finish, NewSimulation, NewSweepCase, SweepRecord,
 };
 use super::{blocking, enum_name, AppState};
 use crate::engine::RunResult;
@@ -75,18 +78,26 @@ fn task_name(index: usize) -> String {
     format!("case-{index:03}")
 }
 
-fn counts_json(counts: &[i64; 5]) -> Value {
-    Value::Object(
-        STATUSES
-            .iter()
-            .zip(counts)
-            .map(|(s, n)| (s.to_string(), json!(n)))
-            .collect(),
-    )
+/// Counts in [`STATUSES`] order.
+fn status_counts(c: &[i64; 5]) -> StatusCounts {
+    let [queued, running, done, failed, cancelled] = *c;
+    StatusCounts {
+        cancelled,
+        done,
+        failed,
+        queued,
+        running,
+    }
 }
 
-fn sweep_header(s: &SweepRecord) -> Value {
-    json!({"id": s.id, "name": s.name, "created_at": s.created_at, "cases": s.counts.iter().sum::<i64>(), "counts": counts_json(&s.counts)})
+fn sweep_header(s: &SweepRecord) -> SweepSummary {
+    SweepSummary {
+        cases: s.counts.iter().sum::<i64>(),
+        counts: status_counts(&s.counts),
+        created_at: s.created_at.clone(),
+        id: s.id,
+        name: s.name.clone(),
+    }
 }
 
 /// `POST /api/sweeps`: validate every case, store the sweep and its jobs in one transaction,
@@ -94,7 +105,7 @@ fn sweep_header(s: &SweepRecord) -> Value {
 pub async fn submit(
     State(state): State<AppState>,
     JsonBody(body): JsonBody,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<SweepSubmitted>), ApiError> {
     let req = parse_request(&body)?;
     if let Some(name) = &req.sweep.name {
         Name::check(name).map_err(|m| ApiError::invalid("name", format!("name {m}")))?;
@@ -151,14 +162,20 @@ pub async fn submit(
     let ids: Vec<i64> = jobs.iter().map(|j| j.id).collect();
     Ok((
         StatusCode::ACCEPTED,
-        Json(
-            json!({"id": id, "jobs": ids, "cases": ids.len(), "cached": cached, "executor": executor}),
-        ),
+        Json(SweepSubmitted {
+            cached,
+            cases: ids.len(),
+            executor: executor.into(),
+            id,
+            jobs: ids,
+        }),
     ))
 }
 
 /// `POST /api/sweeps/{id}/resubmit`: run the failed and cancelled cases again (only those;
 /// cases whose result is meanwhile cached are done at once), with the sweep's executor.
+/// Answers a [`SweepResubmitted`], handed back as a JSON value (tests/slurm.rs reads the
+/// handler's answer as one).
 pub async fn resubmit(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
     if watchers()
         .lock()
@@ -186,9 +203,15 @@ pub async fn resubmit(State(state): State<AppState>, Id(id): Id) -> Result<Json<
     } else {
         state.wake_workers();
     }
-    Ok(Json(
-        json!({"id": id, "resubmitted": ids, "cached": cached, "executor": executor}),
-    ))
+    let answer = SweepResubmitted {
+        cached,
+        executor,
+        id,
+        resubmitted: ids,
+    };
+    serde_json::to_value(answer)
+        .map(Json)
+        .map_err(|e| ApiError::internal(e.to_string()))
 }
 
 /// The request a sweep was submitted with.
@@ -201,7 +224,10 @@ async fn stored_request(state: &AppState, id: i64) -> Result<Value, ApiError> {
 }
 
 /// `GET /api/sweeps?limit=&offset=` (newest first).
-pub async fn list(State(state): State<AppState>, q: QueryParams) -> Result<Json<Value>, ApiError> {
+pub async fn list(
+    State(state): State<AppState>,
+    q: QueryParams,
+) -> Result<Json<SweepList>, ApiError> {
     q.only(&["limit", "offset"])?;
     let limit = q.int("limit", 1, 1000)?.unwrap_or(100);
     let offset = q.int("offset", 0, i64::MAX)?.unwrap_or(0);
@@ -209,9 +235,11 @@ pub async fn list(State(state): State<AppState>, q: QueryParams) -> Result<Json<
         Ok(st.store().list_sweeps(limit, offset)?)
     })
     .await?;
-    Ok(Json(
-        json!({"sweeps": rows.iter().map(sweep_header).collect::<Vec<_>>(), "limit": limit, "offset": offset}),
-    ))
+    Ok(Json(SweepList {
+        limit,
+        offset,
+        sweeps: rows.iter().map(sweep_header).collect(),
+    }))
 }
 
 /// A case's coordinates: stored ones, or (sweeps stored before parameter tables) derived
@@ -248,7 +276,7 @@ fn case_info(
 }
 
 /// `GET /api/sweeps/{id}`: counts, progress, cases with metrics, ensemble groups, modulus curves.
-pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Sweep>, ApiError> {
     let (sweep, cases, infos, executor, arrays, request) = blocking(&state, move |st| {
         let Some((sweep, cases)) = st.store().sweep(id)? else {
             return Ok(None);
@@ -309,30 +337,49 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value
     let groups = stats::groups(&views);
     let curves = stats::modulus_curves(&views);
     let ratios = stats::modulus_ratios(&views);
-    let case_json: Vec<Value> = cases
+    let case_list: Vec<SweepCase> = cases
         .iter()
         .zip(&metrics)
         .zip(&coords)
-        .map(|((c, m), (label, group, params, seed, test))| {
-            json!({"job_id": c.job_id, "label": label, "group": group, "params": params, "test": test, "seed": seed,
-                   "n50": c.n50, "cracks": c.cracks, "adhesion": c.adhesion, "status": c.status,
-                   "progress": c.progress, "metrics": m, "error": c.error})
+        .map(|((c, m), (label, group, params, seed, test))| SweepCase {
+            adhesion: c.adhesion.clone(),
+            cracks: c.cracks.clone(),
+            error: c.error.clone(),
+            group: group.clone(),
+            job_id: c.job_id,
+            label: label.clone(),
+            metrics: m.clone(),
+            n50: c.n50,
+            params: params.clone(),
+            progress: c.progress,
+            seed: *seed,
+            status: c.status,
+            test: test.clone(),
         })
         .collect();
-    let mut v = sweep_header(&sweep);
-    v["executor"] = json!(executor);
-    v["progress"] = json!(progress);
-    v["cases"] = json!(case_json);
-    v["groups"] = json!(groups);
-    v["modulus_curves"] = json!(curves);
-    v["modulus_ratios"] = json!(ratios);
-    if executor == "slurm" {
-        v["slurm_arrays"] = json!(arrays
+    let slurm_arrays = (executor == "slurm").then(|| {
+        arrays
             .iter()
-            .map(|a| json!({"job_id": a.slurm_job_id, "dir": a.dir, "state": a.state}))
-            .collect::<Vec<_>>());
-    }
-    Ok(Json(v))
+            .map(|a| SlurmArray {
+                dir: a.dir.clone(),
+                job_id: a.slurm_job_id.clone(),
+                state: a.state.clone(),
+            })
+            .collect()
+    });
+    Ok(Json(Sweep {
+        cases: case_list,
+        counts: status_counts(&sweep.counts),
+        created_at: sweep.created_at,
+        executor,
+        id: sweep.id,
+        name: sweep.name,
+        groups,
+        modulus_curves: curves,
+        modulus_ratios: ratios,
+        progress,
+        slurm_arrays,
+    }))
 }
 
 /// The shear-lag reference of each case (`analysis::shear_lag::mtct_reference`), from its plan:
@@ -356,7 +403,7 @@ fn case_references(
 }
 
 /// `GET /api/sweeps/{id}/curves`: the curve of every finished case.
-pub async fn curves(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn curves(State(state): State<AppState>, Id(id): Id) -> Result<Json<Curves>, ApiError> {
     let (rows, infos) = blocking(&state, move |st| {
         let rows = st.store().sweep_curves(id)?;
         Ok(rows.map(|r| (r, st.store().sweep_case_info(id))))
@@ -367,23 +414,32 @@ pub async fn curves(State(state): State<AppState>, Id(id): Id) -> Result<Json<Va
     let by_job: HashMap<i64, &CaseInfo> = infos.iter().map(|i| (i.job_id, i)).collect();
     let mut out = Vec::with_capacity(rows.len());
     for r in rows {
-        let c: Value = serde_json::from_str(&r.curve).map_err(|e| {
+        let mut c: Value = serde_json::from_str(&r.curve).map_err(|e| {
             ApiError::internal(format!("job {}: stored curve unreadable: {e}", r.job_id))
         })?;
         let info = by_job.get(&r.job_id);
-        out.push(
-            json!({"job_id": r.job_id, "n50": r.n50, "cracks": r.cracks, "adhesion": r.adhesion,
-                   "label": info.map(|i| i.label.clone()), "group": info.map(|i| i.group.clone()),
-                   "strain": c["strain"], "stress_mpa": c["stress_mpa"],
-                   "displacement_mm": c["displacement_mm"], "force_n": c["force_n"]}),
-        );
+        out.push(CaseCurve {
+            adhesion: r.adhesion,
+            cracks: r.cracks,
+            displacement_mm: c["displacement_mm"].take(),
+            force_n: c["force_n"].take(),
+            group: info.map(|i| i.group.clone()),
+            job_id: r.job_id,
+            label: info.map(|i| i.label.clone()),
+            n50: r.n50,
+            strain: c["strain"].take(),
+            stress_mpa: c["stress_mpa"].take(),
+        });
     }
-    Ok(Json(json!({"curves": out})))
+    Ok(Json(Curves { curves: out }))
 }
 
 /// `POST /api/sweeps/{id}/cancel`: cancel every unfinished case; a Slurm sweep's arrays are
 /// cancelled with `scancel`.
-pub async fn cancel(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn cancel(
+    State(state): State<AppState>,
+    Id(id): Id,
+) -> Result<Json<SweepCancelled>, ApiError> {
     let (ids, arrays) = blocking(&state, move |st| {
         let Some(ids) = st.store().cancel_sweep(id)? else {
             return Ok(None);
@@ -408,9 +464,12 @@ pub async fn cancel(State(state): State<AppState>, Id(id): Id) -> Result<Json<Va
             errors.push(e);
         }
     }
-    Ok(Json(
-        json!({"id": id, "cancelled": ids, "slurm_arrays_cancelled": arrays, "errors": errors}),
-    ))
+    Ok(Json(SweepCancelled {
+        cancelled: ids,
+        errors,
+        id,
+        slurm_arrays_cancelled: arrays,
+    }))
 }
 
 // ---- the service's Slurm path ----

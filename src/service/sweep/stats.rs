@@ -18,7 +18,7 @@ use serde_json::{Map, Value};
 use std::collections::BTreeMap;
 
 /// Mean, spread and range of one quantity over an ensemble.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Summary {
     pub mean: f64,
     /// Sample standard deviation (n - 1 in the denominator); None for n < 2.
@@ -88,7 +88,7 @@ fn at_window(rows: &[(f64, f64)], window: f64) -> Option<f64> {
 }
 
 /// Ensemble summary of E0 over one fitting window.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct WindowSummary {
     pub window_strain: f64,
     pub initial_modulus_mpa: Summary,
@@ -96,7 +96,7 @@ pub struct WindowSummary {
 
 /// An ensemble group: its label, the varied fields other than the seed, and per-metric
 /// summaries over its finished cases.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Group {
     pub label: String,
     pub params: Map<String, Value>,
@@ -179,7 +179,7 @@ pub fn groups(cases: &[CaseView]) -> Vec<Group> {
 
 /// Initial modulus against N50 for one series (the paper's Fig. 7): one series per
 /// (cracks, adhesion, other varied fields except N50 and seed).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ModulusCurve {
     pub cracks: String,
     pub adhesion: String,
@@ -202,7 +202,7 @@ pub struct ModulusCurve {
 
 /// E0 against N50 over one fixed fitting window: mean and sd per point (null where no case of
 /// the point reached the window, sd null for n < 2).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct WindowCurve {
     pub window_strain: f64,
     pub initial_modulus_mpa: Vec<Option<f64>>,
@@ -211,7 +211,7 @@ pub struct WindowCurve {
 
 /// The offset/aligned E0 ratio against N50 for one (adhesion, other varied fields) series, at
 /// the N50 values where both layouts have finished cases (statistics: module header).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ModulusRatio {
     pub adhesion: String,
     pub series: String,
@@ -230,7 +230,7 @@ pub struct ModulusRatio {
 }
 
 /// The offset/aligned ratio over one fixed fitting window, per N50 of its `ModulusRatio`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct WindowRatio {
     pub window_strain: f64,
     pub ratio_of_means: Vec<Option<f64>>,

@@ -4,6 +4,7 @@
 
 use super::super::admission;
 use super::super::analysis_jobs::{ComparisonPayload, DiagnosisPayload};
+use super::super::answers::{AnalysisJob, AnalysisQueued};
 use super::super::error::ApiError;
 use super::super::extract::{Id, Typed};
 use super::super::job_types::{JobKind, JobStatus};
@@ -20,11 +21,11 @@ use axum::extract::State;
 use axum::http::StatusCode;
 use axum::Json;
 use serde::Deserialize;
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::collections::BTreeMap;
 
 /// Body of `POST /api/comparisons`: {model_id, study_id} or {model_id, measurements}.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ComparisonRequest {
     pub model_id: i64,
@@ -41,7 +42,7 @@ pub struct ComparisonRequest {
 }
 
 /// Body of `POST /api/diagnoses`: the study, the model, and the search options.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DiagnosisRequest {
     pub study_id: i64,
@@ -178,7 +179,7 @@ pub fn queue_comparison(
 pub async fn post_comparison(
     State(state): State<AppState>,
     Typed(req): Typed<ComparisonRequest>,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<AnalysisQueued>), ApiError> {
     let id = blocking(&state, move |st| {
         check_ensemble(req.seeds, req.first_seed)?;
         let (ms, sid, study_ens) = match (req.study_id, req.measurements) {
@@ -212,7 +213,11 @@ pub async fn post_comparison(
     .await?;
     Ok((
         StatusCode::ACCEPTED,
-        Json(json!({"id": id, "kind": JobKind::Comparison, "status": JobStatus::Queued})),
+        Json(AnalysisQueued {
+            id,
+            kind: JobKind::Comparison,
+            status: JobStatus::Queued,
+        }),
     ))
 }
 
@@ -220,7 +225,7 @@ pub async fn post_comparison(
 pub async fn post_diagnosis(
     State(state): State<AppState>,
     Typed(req): Typed<DiagnosisRequest>,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<AnalysisQueued>), ApiError> {
     let id = blocking(&state, move |st| {
         let (sid, model_id) = (req.study_id, req.model_id);
         let mut study = load_study(st.store(), sid)
@@ -270,12 +275,16 @@ pub async fn post_diagnosis(
     .await?;
     Ok((
         StatusCode::ACCEPTED,
-        Json(json!({"id": id, "kind": JobKind::Diagnosis, "status": JobStatus::Queued})),
+        Json(AnalysisQueued {
+            id,
+            kind: JobKind::Diagnosis,
+            status: JobStatus::Queued,
+        }),
     ))
 }
 
 /// A comparison or diagnosis job as API JSON (404 if `id` is not a job of that kind).
-fn job_view(store: &Store, id: i64, kind: JobKind) -> Result<Value, ApiError> {
+fn job_view(store: &Store, id: i64, kind: JobKind) -> Result<AnalysisJob, ApiError> {
     let j = store
         .job(id, true)?
         .filter(|j| j.kind == kind)
@@ -286,17 +295,25 @@ fn job_view(store: &Store, id: i64, kind: JobKind) -> Result<Value, ApiError> {
         .as_deref()
         .and_then(|t| serde_json::from_str(t).ok())
         .unwrap_or(Value::Null);
-    Ok(json!({
-        "id": j.id, "kind": j.kind, "status": j.status, "progress": j.progress, "request": payload,
-        "result": result, "error": j.error, "created_at": j.created_at, "started_at": j.started_at, "finished_at": j.finished_at,
-    }))
+    Ok(AnalysisJob {
+        created_at: j.created_at,
+        error: j.error,
+        finished_at: j.finished_at,
+        id: j.id,
+        kind: j.kind,
+        progress: j.progress,
+        request: payload,
+        result,
+        started_at: j.started_at,
+        status: j.status,
+    })
 }
 
 /// `GET /api/comparisons/{id}`.
 pub async fn get_comparison(
     State(state): State<AppState>,
     Id(id): Id,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Json<AnalysisJob>, ApiError> {
     Ok(Json(
         blocking(&state, move |st| {
             job_view(st.store(), id, JobKind::Comparison)
@@ -309,7 +326,7 @@ pub async fn get_comparison(
 pub async fn get_diagnosis(
     State(state): State<AppState>,
     Id(id): Id,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Json<AnalysisJob>, ApiError> {
     Ok(Json(
         blocking(&state, move |st| {
             job_view(st.store(), id, JobKind::Diagnosis)

@@ -2,6 +2,7 @@
 //! parameters), `GET /api/measurements[/{id}]`. Parsing and checking the data is
 //! `crate::analysis::measurement`; this file maps its errors to the API's.
 
+use super::super::answers::{MeasurementList, MeasurementSummary, MeasurementView};
 use super::super::error::ApiError;
 use super::super::extract::{malformed_json, Id, Name, QueryParams};
 use super::super::records::{load, put, MEASUREMENT};
@@ -101,7 +102,7 @@ pub async fn post(
     headers: HeaderMap,
     q: Result<Query<BTreeMap<String, String>>, QueryRejection>,
     body: Bytes,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<MeasurementSummary>), ApiError> {
     let is_table = headers
         .get("content-type")
         .and_then(|v| v.to_str().ok())
@@ -113,26 +114,38 @@ pub async fn post(
     } else {
         from_json(&body)?
     };
-    let summary = json!({"name": m.name, "kind": m.kind, "x_name": m.x_name, "y_name": m.y_name, "points": m.x.len(), "uncertainty_source": m.uncertainty_source, "conditions": m.conditions});
-    let id = blocking(&state, move |st| {
+    let mut out = MeasurementSummary {
+        conditions: m.conditions.clone(),
+        id: 0,
+        kind: m.kind.clone(),
+        name: m.name.clone(),
+        points: m.x.len(),
+        uncertainty_source: m.uncertainty_source,
+        x_name: m.x_name.clone(),
+        y_name: m.y_name.clone(),
+    };
+    out.id = blocking(&state, move |st| {
         put(st.store(), MEASUREMENT, &m.name.clone(), &m)
     })
     .await?;
-    let mut out = summary;
-    out["id"] = json!(id);
     Ok((StatusCode::CREATED, Json(out)))
 }
 
 /// `GET /api/measurements/{id}`.
-pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
-    let m: Measurement = blocking(&state, move |st| load(st.store(), MEASUREMENT, id)).await?;
-    let mut v = serde_json::to_value(&m).map_err(|e| ApiError::internal(e.to_string()))?;
-    v["id"] = json!(id);
-    Ok(Json(v))
+pub async fn get(
+    State(state): State<AppState>,
+    Id(id): Id,
+) -> Result<Json<MeasurementView>, ApiError> {
+    let measurement: Measurement =
+        blocking(&state, move |st| load(st.store(), MEASUREMENT, id)).await?;
+    Ok(Json(MeasurementView { id, measurement }))
 }
 
 /// `GET /api/measurements?limit=&offset=`.
-pub async fn list(State(state): State<AppState>, q: QueryParams) -> Result<Json<Value>, ApiError> {
-    let v = blocking(&state, move |st| list_of(st.store(), MEASUREMENT, &q)).await?;
-    Ok(Json(json!({ "measurements": v })))
+pub async fn list(
+    State(state): State<AppState>,
+    q: QueryParams,
+) -> Result<Json<MeasurementList>, ApiError> {
+    let measurements = blocking(&state, move |st| list_of(st.store(), MEASUREMENT, &q)).await?;
+    Ok(Json(MeasurementList { measurements }))
 }

@@ -12,19 +12,19 @@
 //! version and compares it; `GET /api/studies/{id}` shows every version's error, the overlay of
 //! model and measured curves and the residuals.
 
-mod analyses;
+pub(crate) mod analyses;
 mod measurements;
-mod models;
-mod studies;
+pub(crate) mod models;
+pub(crate) mod studies;
 pub(crate) mod study_record;
 
+use super::answers::DocumentSummary;
 use super::error::ApiError;
 use super::extract::QueryParams;
 use super::store::Store;
 use super::AppState;
 use axum::routing::{get, post};
 use axum::Router;
-use serde_json::{json, Value};
 
 /// Routes merged into the API router.
 pub fn routes() -> Router<AppState> {
@@ -46,13 +46,18 @@ pub fn routes() -> Router<AppState> {
 }
 
 /// A page of documents of `kind` (id, name, times), newest first.
-fn list_of(store: &Store, kind: &str, q: &QueryParams) -> Result<Vec<Value>, ApiError> {
+fn list_of(store: &Store, kind: &str, q: &QueryParams) -> Result<Vec<DocumentSummary>, ApiError> {
     q.only(&["limit", "offset"])?;
     let limit = q.int("limit", 1, 1000)?.unwrap_or(100);
     let offset = q.int("offset", 0, i64::MAX)?.unwrap_or(0);
     Ok(store
         .list_documents(kind, limit, offset)?
         .into_iter()
-        .map(|d| json!({"id": d.id, "name": d.name, "created_at": d.created_at, "updated_at": d.updated_at}))
+        .map(|d| DocumentSummary {
+            created_at: d.created_at,
+            id: d.id,
+            name: d.name,
+            updated_at: d.updated_at,
+        })
         .collect())
 }

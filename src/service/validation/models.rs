@@ -1,6 +1,7 @@
 //! `POST /api/models` {name, effects, parent?}, `GET /api/models[/{id}]`. A model's effects are
 //! checked against the registry (names, parameters, bounds) through the spec validator.
 
+use super::super::answers::{Model, ModelList};
 use super::super::error::ApiError;
 use super::super::extract::{Id, Name, QueryParams, Typed};
 use super::super::records::{load, put, ModelDoc, MODEL};
@@ -12,10 +13,10 @@ use axum::extract::State;
 use axum::http::StatusCode;
 use axum::Json;
 use serde::Deserialize;
-use serde_json::{json, Value};
+use serde_json::json;
 
 /// Body of `POST /api/models` (and of a new version in `POST /api/studies/{id}/versions`).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelRequest {
     pub name: Name,
@@ -50,27 +51,36 @@ pub fn create(store: &Store, req: ModelRequest) -> Result<(i64, ModelDoc), ApiEr
 }
 
 /// The API JSON of a model.
-pub fn model_json(id: i64, m: &ModelDoc) -> Value {
-    json!({"id": id, "name": m.name, "effects": m.effects, "parent": m.parent, "origin": m.origin})
+pub fn model_json(id: i64, m: &ModelDoc) -> Model {
+    Model {
+        effects: m.effects.clone(),
+        id,
+        name: m.name.clone(),
+        origin: m.origin.clone(),
+        parent: m.parent,
+    }
 }
 
 /// `POST /api/models`.
 pub async fn post(
     State(state): State<AppState>,
     Typed(req): Typed<ModelRequest>,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<Model>), ApiError> {
     let (id, m) = blocking(&state, move |st| create(st.store(), req)).await?;
     Ok((StatusCode::CREATED, Json(model_json(id, &m))))
 }
 
 /// `GET /api/models/{id}`.
-pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Model>, ApiError> {
     let m: ModelDoc = blocking(&state, move |st| load(st.store(), MODEL, id)).await?;
     Ok(Json(model_json(id, &m)))
 }
 
 /// `GET /api/models?limit=&offset=`.
-pub async fn list(State(state): State<AppState>, q: QueryParams) -> Result<Json<Value>, ApiError> {
-    let v = blocking(&state, move |st| list_of(st.store(), MODEL, &q)).await?;
-    Ok(Json(json!({ "models": v })))
+pub async fn list(
+    State(state): State<AppState>,
+    q: QueryParams,
+) -> Result<Json<ModelList>, ApiError> {
+    let models = blocking(&state, move |st| list_of(st.store(), MODEL, &q)).await?;
+    Ok(Json(ModelList { models }))
 }

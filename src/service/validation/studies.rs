@@ -2,6 +2,10 @@
 //! `GET /api/studies[/{id}]`: a study's versions, the overlay of model and measured curves, the
 //! residuals and the diagnoses.
 
+use super::super::answers::{
+    OverlayVersion, RankedCandidate, Study, StudyCreated, StudyDiagnosis, StudyList,
+    StudyMeasurement, StudyVersion, VersionAdded,
+};
 use super::super::error::ApiError;
 use super::super::extract::{Id, Name, QueryParams, Typed};
 use super::super::job_types::{JobKind, JobStatus};
@@ -20,10 +24,10 @@ use axum::extract::State;
 use axum::http::StatusCode;
 use axum::Json;
 use serde::Deserialize;
-use serde_json::{json, Value};
+use serde_json::Value;
 
 /// Body of `POST /api/studies`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StudyRequest {
     pub name: Name,
@@ -40,7 +44,7 @@ pub struct StudyRequest {
 
 /// Body of `POST /api/studies/{id}/versions`: exactly one of `{model_id}`, `{name, effects,
 /// parent?}` (a new model) or `{from_diagnosis, effect?}`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VersionRequest {
     #[serde(default)]
@@ -83,7 +87,7 @@ fn check_ids(store: &Store, kind: &str, ids: &[i64], field: &str) -> Result<(), 
 pub async fn post(
     State(state): State<AppState>,
     Typed(req): Typed<StudyRequest>,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<StudyCreated>), ApiError> {
     let out = blocking(&state, move |st| {
         let ms = req.measurements;
         if ms.is_empty() {
@@ -113,10 +117,14 @@ pub async fn post(
             .iter()
             .map(|&m| queue_comparison(st, m, &ms, Some(sid), &ens))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(
-            json!({"id": sid, "name": name, "measurements": ms, "comparisons": comps,
-            "seeds": ens.seeds, "first_seed": ens.first_seed}),
-        )
+        Ok(StudyCreated {
+            comparisons: comps,
+            first_seed: ens.first_seed,
+            id: sid,
+            measurements: ms,
+            name,
+            seeds: ens.seeds,
+        })
     })
     .await?;
     Ok((StatusCode::CREATED, Json(out)))
@@ -228,7 +236,7 @@ pub async fn post_version(
     State(state): State<AppState>,
     Id(sid): Id,
     Typed(req): Typed<VersionRequest>,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<VersionAdded>), ApiError> {
     let out = blocking(&state, move |st| {
         let store = st.store();
         let study = load_study(store, sid)?;
@@ -246,7 +254,12 @@ pub async fn post_version(
             .iter()
             .position(|v| v.model_id == model_id)
             .map(|k| k + 1);
-        Ok(json!({"study_id": sid, "model_id": model_id, "comparison_id": cid, "version": version}))
+        Ok(VersionAdded {
+            comparison_id: cid,
+            model_id,
+            study_id: sid,
+            version,
+        })
     })
     .await?;
     Ok((StatusCode::ACCEPTED, Json(out)))
@@ -255,7 +268,7 @@ pub async fn post_version(
 /// `GET /api/studies/{id}`: measurements, every version with its error (once its comparison is
 /// done), the overlay (per measurement: measured points with uncertainty, and per version the
 /// model on those points, its whole curve and the residuals), and the diagnoses.
-pub async fn get(State(state): State<AppState>, Id(sid): Id) -> Result<Json<Value>, ApiError> {
+pub async fn get(State(state): State<AppState>, Id(sid): Id) -> Result<Json<Study>, ApiError> {
     Ok(Json(
         blocking(&state, move |st| study_json(st.store(), sid)).await?,
     ))
@@ -269,42 +282,47 @@ fn version_json(
     model: Option<&ModelDoc>,
     job: Option<&JobRecord>,
     cmp: Option<&Comparison>,
-) -> Value {
-    json!({
-        "version": k + 1,
-        "model_id": model_id,
-        "model_name": model.map(|m| m.name.clone()),
-        "effects": model.map(|m| m.effects.clone()),
-        "parent": model.and_then(|m| m.parent),
-        "comparison_id": cid,
-        "status": job.map(|j| j.status),
-        "progress": job.map(|j| j.progress),
-        "job_error": job.and_then(|j| j.error.clone()),
-        "error": cmp.map(|c| c.normalised_error),
-        "noise_level": cmp.map(|c| c.noise_level),
-        "chi2": cmp.map(|c| c.chi2),
-        "reduced_chi2": cmp.map(|c| c.reduced_chi2),
-        "verdict": cmp.map(|c| c.verdict.clone()),
-        "where_it_fails": cmp.map(|c| &c.where_it_fails),
-    })
+) -> StudyVersion {
+    StudyVersion {
+        chi2: cmp.map(|c| c.chi2),
+        comparison_id: cid,
+        effects: model.map(|m| m.effects.clone()),
+        error: cmp.map(|c| c.normalised_error),
+        job_error: job.and_then(|j| j.error.clone()),
+        model_id,
+        model_name: model.map(|m| m.name.clone()),
+        noise_level: cmp.map(|c| c.noise_level),
+        parent: model.and_then(|m| m.parent),
+        progress: job.map(|j| j.progress),
+        reduced_chi2: cmp.map(|c| c.reduced_chi2),
+        status: job.map(|j| j.status),
+        verdict: cmp.map(|c| c.verdict.clone()),
+        version: k + 1,
+        where_it_fails: cmp.map(|c| c.where_it_fails.clone()),
+    }
 }
 
 /// Add version `k`'s model values to each measurement's overlay entry.
-fn overlay(measurements: &mut [Value], k: usize, c: &Comparison) {
+fn overlay(measurements: &mut [StudyMeasurement], k: usize, c: &Comparison) {
     for mc in &c.measurements {
-        if let Some(a) = measurements
-            .get_mut(mc.index)
-            .and_then(|slot| slot["versions"].as_array_mut())
-        {
-            a.push(json!({"version": k + 1, "model": mc.model, "residual": mc.residual, "model_curve_x": mc.model_curve_x,
-                "model_curve_y": mc.model_curve_y, "normalised_error": mc.normalised_error, "reduced_chi2": mc.reduced_chi2,
-                "regimes": mc.regimes, "summary": mc.summary}));
+        if let Some(slot) = measurements.get_mut(mc.index) {
+            slot.versions.push(OverlayVersion {
+                model: mc.model.clone(),
+                model_curve_x: mc.model_curve_x.clone(),
+                model_curve_y: mc.model_curve_y.clone(),
+                normalised_error: mc.normalised_error,
+                reduced_chi2: mc.reduced_chi2,
+                regimes: mc.regimes.clone(),
+                residual: mc.residual.clone(),
+                summary: mc.summary.clone(),
+                version: k + 1,
+            });
         }
     }
 }
 
 /// One diagnosis of a study with its ranking.
-fn diagnosis_json(d: i64, j: &JobRecord) -> Value {
+fn diagnosis_json(d: i64, j: &JobRecord) -> StudyDiagnosis {
     let r: Option<Diagnosis> = j
         .result
         .as_deref()
@@ -312,24 +330,47 @@ fn diagnosis_json(d: i64, j: &JobRecord) -> Value {
     let ranking = r.as_ref().map(|x| {
         x.candidates
             .iter()
-            .map(|c| json!({"rank": c.rank, "effect": c.effect, "fitted": c.fitted,
-                "error_left": c.error_left, "delta_bic": c.delta_bic, "share_of_misfit": c.share_of_misfit, "significant": c.significant}))
-            .collect::<Vec<_>>()
+            .map(|c| RankedCandidate {
+                delta_bic: c.delta_bic,
+                effect: c.effect.clone(),
+                error_left: c.error_left,
+                fitted: c.fitted.clone(),
+                rank: c.rank,
+                share_of_misfit: c.share_of_misfit,
+                significant: c.significant,
+            })
+            .collect()
     });
-    json!({"id": d, "status": j.status, "progress": j.progress, "error": j.error,
-        "verdict": r.as_ref().map(|x| x.verdict.clone()), "best": r.as_ref().and_then(|x| x.best.clone()),
-        "ranking": ranking})
+    StudyDiagnosis {
+        best: r.as_ref().and_then(|x| x.best.clone()),
+        error: j.error.clone(),
+        id: d,
+        progress: j.progress,
+        ranking,
+        status: j.status,
+        verdict: r.as_ref().map(|x| x.verdict.clone()),
+    }
 }
 
-fn study_json(store: &Store, sid: i64) -> Result<Value, ApiError> {
+fn study_json(store: &Store, sid: i64) -> Result<Study, ApiError> {
     let rec = load_study(store, sid)?;
     let ens = rec.ensemble();
     let s = rec.doc;
     let mut measurements = vec![];
     for &mid in &s.measurements {
         let m: Measurement = load(store, MEASUREMENT, mid)?;
-        measurements.push(json!({"id": mid, "name": m.name, "conditions": m.conditions, "x_name": m.x_name, "y_name": m.y_name,
-            "x": m.x, "measured": m.y, "sd": m.sd, "uncertainty_source": m.uncertainty_source, "versions": []}));
+        measurements.push(StudyMeasurement {
+            conditions: m.conditions,
+            id: mid,
+            measured: m.y,
+            name: m.name,
+            sd: m.sd,
+            uncertainty_source: m.uncertainty_source,
+            versions: vec![],
+            x: m.x,
+            x_name: m.x_name,
+            y_name: m.y_name,
+        });
     }
     let mut versions = vec![];
     for (k, v) in s.versions.iter().enumerate() {
@@ -357,14 +398,22 @@ fn study_json(store: &Store, sid: i64) -> Result<Value, ApiError> {
             diagnoses.push(diagnosis_json(d, &j));
         }
     }
-    Ok(
-        json!({"id": sid, "name": s.name, "seeds": ens.seeds, "first_seed": ens.first_seed,
-            "measurements": measurements, "versions": versions, "diagnoses": diagnoses}),
-    )
+    Ok(Study {
+        diagnoses,
+        first_seed: ens.first_seed,
+        id: sid,
+        measurements,
+        name: s.name,
+        seeds: ens.seeds,
+        versions,
+    })
 }
 
 /// `GET /api/studies?limit=&offset=`.
-pub async fn list(State(state): State<AppState>, q: QueryParams) -> Result<Json<Value>, ApiError> {
-    let v = blocking(&state, move |st| list_of(st.store(), STUDY, &q)).await?;
-    Ok(Json(json!({ "studies": v })))
+pub async fn list(
+    State(state): State<AppState>,
+    q: QueryParams,
+) -> Result<Json<StudyList>, ApiError> {
+    let studies = blocking(&state, move |st| list_of(st.store(), STUDY, &q)).await?;
+    Ok(Json(StudyList { studies }))
 }
