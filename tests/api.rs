@@ -881,3 +881,87 @@ async fn a_torn_specimen_curve_ends_at_failure() {
         "{d}"
     );
 }
+
+/// Issue 15, exports: the job list as CSV (`?format=csv` or `Accept: text/csv`), one row per
+/// job with units in the header, the same jobs and values as the JSON page; filters and paging
+/// apply; JSON stays the default; a bad format is a 400 naming `format`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn job_list_negotiates_csv() {
+    let s = svc(1);
+    let a = id(&s.submit(SHORT).await);
+    let other = r#"{"test": "mtct", "resolution": "coarse", "displacement_mm": 3, "seed": 2}"#;
+    let b = id(&s.submit(other).await);
+    for j in [a, b] {
+        s.wait_finished(j).await;
+    }
+    let json_page = s.get("/api/jobs").await;
+    let header = fraglam::service::jobs::LIST_CSV_COLUMNS.join(",");
+    for (uri, accept) in [
+        ("/api/jobs?format=csv", "*/*"),
+        ("/api/jobs", "text/csv"),
+        ("/api/jobs", "application/json;q=0.5, text/csv"),
+    ] {
+        let (st, body, ctype) = s.get_accept(uri, accept).await;
+        assert_eq!(st, StatusCode::OK, "{uri} {accept}: {body}");
+        assert!(ctype.starts_with("text/csv"), "{uri} {accept}: {ctype}");
+        let mut r = csv::Reader::from_reader(body.as_bytes());
+        let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+        assert_eq!(head.join(","), header);
+        assert!(
+            head.contains(&"displacement_mm".to_string()) && head.contains(&"force_n".to_string())
+        );
+        let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+        assert_eq!(rows.len(), 2, "{body}");
+        let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+        for (row, j) in rows.iter().zip(json_page["jobs"].as_array().unwrap()) {
+            assert_eq!(&row[col("id")], j["id"].to_string());
+            assert_eq!(&row[col("status")], "done");
+            assert_eq!(&row[col("kind")], "simulation");
+            assert_eq!(&row[col("test")], "mtct");
+            assert_eq!(&row[col("sweep_id")], "");
+            let d: f64 = row[col("displacement_mm")].parse().unwrap();
+            assert_eq!(Some(d), j["displacement_mm"].as_f64());
+            let f: f64 = row[col("force_n")].parse().unwrap();
+            assert_eq!(Some(f), j["force_n"].as_f64());
+            let spec: Value = serde_json::from_str(&row[col("spec")]).unwrap();
+            assert_eq!(spec, j["spec"]);
+        }
+        // newest first, as the JSON page
+        assert_eq!(rows[0][col("id")], *b.to_string());
+    }
+    // filters and paging apply to the CSV too
+    let (_, body, _) = s
+        .get_accept("/api/jobs?format=csv&limit=1&offset=1", "*/*")
+        .await;
+    assert_eq!(body.lines().count(), 2, "{body}");
+    assert!(
+        body.lines().nth(1).unwrap().starts_with(&format!("{a},")),
+        "{body}"
+    );
+    let (_, body, _) = s
+        .get_accept("/api/jobs?format=csv&status=failed", "*/*")
+        .await;
+    assert_eq!(body.lines().count(), 1, "header only: {body}");
+    // JSON by default and when preferred
+    for (uri, accept) in [
+        ("/api/jobs", "*/*"),
+        ("/api/jobs?format=json", "text/csv"),
+        ("/api/jobs", "application/json, text/csv"),
+    ] {
+        let (st, body, ctype) = s.get_accept(uri, accept).await;
+        assert_eq!(st, StatusCode::OK, "{uri}");
+        assert!(
+            ctype.starts_with("application/json"),
+            "{uri} {accept}: {ctype}"
+        );
+        let v: Value = serde_json::from_str(&body).unwrap();
+        assert_eq!(v["total"], 2, "{v}");
+    }
+    let (st, body, _) = s.get_accept("/api/jobs?format=xml", "*/*").await;
+    assert_eq!(st, StatusCode::BAD_REQUEST, "{body}");
+    assert_error(
+        &serde_json::from_str(&body).unwrap(),
+        "bad_query",
+        Some("format"),
+    );
+}

@@ -2,9 +2,10 @@
 //! serialises it, and `GET /api/openapi.json` takes their schemas from the same types
 //! (`utoipa::ToSchema`, [`super::openapi`]), so the document cannot drift from what is sent.
 //!
-//! Fields are declared in name order: the bytes are then those of the `json!` objects the
-//! handlers built before (serde_json's maps are sorted), so no script reading them sees a
-//! change. Stored JSON that is passed through unchanged (a job's spec and result, a sweep
+//! The keys and values are those of the `json!` objects the handlers built before; fields are
+//! declared in name order, so most answers are even the same bytes (serde_json's maps are
+//! sorted); a `flatten`ed struct (a job with its result, a measurement with its id) writes its
+//! own fields in declaration order. Stored JSON that is passed through unchanged (a job's spec and result, a sweep
 //! case's metrics) stays a `serde_json::Value`, with the schema of what is stored there.
 //! Nullable numbers: serde_json writes a non-finite f64 as `null`, so the fields that can be
 //! NaN (the diagnosis's statistics) say `nullable`.

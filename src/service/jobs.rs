@@ -4,15 +4,19 @@
 use super::admission;
 use super::answers::{Job, JobCancelled, JobList, JobSubmitted, JobSummary};
 use super::error::ApiError;
+use super::export::Table;
 use super::extract::{Id, JsonBody, QueryParams};
 use super::job_types::{JobKind, JobStatus};
+use super::negotiate::wants_csv;
 use super::store::{CancelOutcome, JobFilter, JobRecord, NewSimulation, STATUSES};
 use super::{blocking, AppState};
 use crate::input::parse_spec;
 use axum::extract::State;
 use axum::http::StatusCode;
+use axum::http::{header, HeaderMap};
+use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde_json::Value;
+use serde_json::{json, Value};
 
 /// Default and largest page size of `GET /api/jobs`.
 const DEFAULT_LIMIT: i64 = 50;
@@ -90,12 +94,80 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Job>,
     Ok(Json(job_answer(&job)?))
 }
 
-/// `GET /api/jobs?status=&kind=&test=&sweep_id=&limit=&offset=` (newest first).
+/// Columns of the job list as CSV: the listing's scalars, units in the names (grip displacement
+/// and force of the last progress report, mm and N; progress 0..1), times in UTC (ISO 8601),
+/// the submitted spec as JSON text.
+pub const LIST_CSV_COLUMNS: [&str; 15] = [
+    "id",
+    "kind",
+    "status",
+    "test",
+    "sweep_id",
+    "progress",
+    "displacement_mm",
+    "force_n",
+    "cached",
+    "attempts",
+    "error",
+    "created_at",
+    "started_at",
+    "finished_at",
+    "spec",
+];
+
+/// The job list as CSV, one row per job ([`LIST_CSV_COLUMNS`]).
+fn list_csv(jobs: &[JobRecord]) -> Response {
+    let rows = jobs
+        .iter()
+        .map(|j| {
+            vec![
+                json!(j.id),
+                json!(j.kind),
+                json!(j.status),
+                json!(j.test),
+                json!(j.sweep_id),
+                json!(j.progress),
+                json!(j.displacement_mm),
+                json!(j.force_n),
+                json!(j.cached),
+                json!(j.attempts),
+                json!(j.error),
+                json!(j.created_at),
+                json!(j.started_at),
+                json!(j.finished_at),
+                // the stored text as submitted (unparsed: a list row stays cheap)
+                json!(j.payload),
+            ]
+        })
+        .collect();
+    let table = Table {
+        columns: LIST_CSV_COLUMNS.iter().map(|c| c.to_string()).collect(),
+        rows,
+    };
+    (
+        [
+            (header::CONTENT_TYPE, "text/csv; charset=utf-8"),
+            (
+                header::CONTENT_DISPOSITION,
+                "attachment; filename=\"jobs.csv\"",
+            ),
+        ],
+        table.to_csv(),
+    )
+        .into_response()
+}
+
+/// `GET /api/jobs?status=&kind=&test=&sweep_id=&limit=&offset=&format=` (newest first): JSON, or
+/// CSV with `?format=csv` or `Accept: text/csv` ([`LIST_CSV_COLUMNS`]).
 pub async fn list(
     State(state): State<AppState>,
+    headers: HeaderMap,
     q: QueryParams,
-) -> Result<Json<JobList>, ApiError> {
-    q.only(&["status", "kind", "test", "sweep_id", "limit", "offset"])?;
+) -> Result<Response, ApiError> {
+    q.only(&[
+        "status", "kind", "test", "sweep_id", "limit", "offset", "format",
+    ])?;
+    let csv = wants_csv(&q, &headers)?;
     let filter = JobFilter {
         status: q
             .one_of("status", &STATUSES)?
@@ -110,6 +182,9 @@ pub async fn list(
     };
     let (limit, offset) = (filter.limit, filter.offset);
     let (jobs, total) = blocking(&state, move |st| Ok(st.store().list_jobs(&filter)?)).await?;
+    if csv {
+        return Ok(list_csv(&jobs));
+    }
     let jobs = jobs
         .iter()
         .map(job_summary)
@@ -119,7 +194,8 @@ pub async fn list(
         limit,
         offset,
         total,
-    }))
+    })
+    .into_response())
 }
 
 /// `POST /api/jobs/{id}/cancel`: 409 if the job already finished.

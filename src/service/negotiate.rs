@@ -12,7 +12,12 @@
 //!
 //! The rewrite runs before routing (this layer wraps the whole router), so the export handler
 //! validates `format` and answers unknown values with 400 naming the field.
+//!
+//! The job list, `GET /api/jobs`, has no export route: its handler asks [`wants_csv`] and
+//! writes the CSV itself (one row per job).
 
+use super::error::ApiError;
+use super::extract::QueryParams;
 use axum::extract::Request;
 use axum::http::{header, HeaderMap, Method, Uri};
 use axum::middleware::Next;
@@ -69,6 +74,15 @@ pub fn accept_prefers_csv(headers: &HeaderMap) -> bool {
         (Some((qc, _)), None) => qc > 0.0,
         (Some((qc, pc)), Some((qj, pj))) => qc > qj || (qc == qj && qc > 0.0 && pc < pj),
         _ => false,
+    }
+}
+
+/// Does a request for a route that answers both ask for CSV? `?format=csv|json` wins (any other
+/// value is a 400 naming `format`), then an `Accept` header preferring `text/csv`, else JSON.
+pub fn wants_csv(q: &QueryParams, headers: &HeaderMap) -> Result<bool, ApiError> {
+    match q.one_of("format", &["csv", "json"])? {
+        Some(f) => Ok(f == "csv"),
+        None => Ok(accept_prefers_csv(headers)),
     }
 }
 

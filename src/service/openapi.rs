@@ -223,6 +223,14 @@ fn job_paths() -> Value {
         ),
     ];
     list_params.extend(page_params(50));
+    list_params.push(query(
+        "format",
+        "json (default) or csv",
+        json!({"type": "string", "enum": ["csv", "json"]}),
+    ));
+    let mut list_answer = ok("A page of jobs", "JobList");
+    list_answer["content"]["text/csv"] = json!({"schema": {"type": "string",
+        "description": format!("RFC 4180, one header row ({}), one row per job of the page; spec is the submitted JSON text", crate::service::jobs::LIST_CSV_COLUMNS.join(","))}});
     json!({
         "/api/jobs": {
             "post": {
@@ -233,8 +241,9 @@ fn job_paths() -> Value {
             },
             "get": {
                 "summary": "List jobs, newest first (without results)",
+                "description": "With `?format=csv`, or `Accept: text/csv` preferred to application/json, the page is a CSV table, one row per job (`?format=json` or no preference: JSON).",
                 "parameters": list_params,
-                "responses": {"200": ok("A page of jobs", "JobList")}
+                "responses": {"200": list_answer}
             }
         },
         "/api/jobs/{id}": {"get": {
