@@ -679,7 +679,7 @@
       const data = tables.length === 1 ? tables[0] : uPlot.join(tables);
       const series = [{ label: 'strain' }].concat(
         mine.map((c) => ({
-          label: `N50 = ${fmt(c.n50, 0)}`,
+          label: `N50 = ${fmt(c.n50, 0)}${curveEndLabel(c.curve_end)}`,
           stroke: OKABE_ITO[allN50.indexOf(c.n50) % OKABE_ITO.length],
           width: 2,
           spanGaps: true,
@@ -699,14 +699,115 @@
           series,
           legend: { live: false },
           cursor: { sync: { key: 'stress-strain' } },
-          hooks: { draw: [drawSnapMarker] },
+          hooks: { draw: [drawSnapMarker, drawCurveEnds] },
         },
         data,
         cell,
       );
-      plots.curves.push({ key: `${k}|${a}`, u, jobs: mine.map((c) => c.job_id) });
+      const ends = mine.map((c, i) => curveEndAt(c.curve_end, tables[i]));
+      plots.curves.push({ key: `${k}|${a}`, u, jobs: mine.map((c) => c.job_id), ends });
+      curveEndNote(cell, mine, ends);
+      u.redraw(false);
       addSaveButtons(cell, u, `sweep-${state.sweepId}-${k}-${a}`);
     }
+  }
+
+  // Where a curve ends (the result's curve_end): at failure a cross, at the displacement limit a
+  // vertical bar, in the series colour with a dark outline, on the curve's last drawn point. The
+  // reason is in the legend label, in the note under the plot and in the plot's title tooltip.
+  const CURVE_END_WORDS = { failure: 'ends at failure', displacement_limit: 'ends at the displacement limit' };
+
+  const CURVE_END_LABELS = { failure: '× ends at failure', displacement_limit: '| to the displacement limit' };
+
+  function curveEndLabel(end) {
+    if (!end || !end.reason) return '';
+    return ` (${CURVE_END_LABELS[end.reason] || `ends: ${end.reason}`})`;
+  }
+
+  // The marker's position: the last point of the drawn (monotone) curve, which is the curve_end
+  // point; null without curve_end.
+  function curveEndAt(end, table) {
+    if (!end || !end.reason) return null;
+    const [x, y] = table;
+    for (let i = x.length - 1; i >= 0; i--) {
+      if (Number.isFinite(x[i]) && Number.isFinite(y[i])) return { reason: end.reason, strain: x[i], stress: y[i], end };
+    }
+    return null;
+  }
+
+  function curveEndNote(cell, mine, ends) {
+    const lines = [];
+    ends.forEach((e, i) => {
+      if (!e) return;
+      const c = mine[i];
+      let t = `N50 ${fmt(c.n50, 0)}: ${CURVE_END_WORDS[e.reason] || e.reason} (strain ${fmt(e.strain, 4)}, ${fmt(e.end.displacement_mm, 2)} mm)`;
+      if (e.end.dropped_points > 0) t += `; ${e.end.dropped_points} recorded points after it left out (lowest force ${fmt(e.end.dropped_min_force_n, 1)} N: the recoil)`;
+      lines.push(t);
+    });
+    if (!lines.length) return;
+    const p = document.createElement('p');
+    p.className = 'curve-end-note';
+    p.textContent = `× failure, | displacement limit. ${lines.join('. ')}.`;
+    cell.append(p);
+    const plot = cell.querySelector('.uplot');
+    if (plot) plot.title = lines.join('\n');
+  }
+
+  function drawCurveEnds(u) {
+    const p = plots.curves.find((q) => q.u === u);
+    if (!p || !p.ends) return;
+    const dpr = devicePixelRatio;
+    const ctx = u.ctx;
+    const drawn = [];
+    p.ends.forEach((e, k) => {
+      if (!e) return;
+      const s = u.series[k + 1];
+      const x = u.valToPos(e.strain, 'x', true);
+      const y = u.valToPos(e.stress, 'y', true);
+      const r = 7 * dpr;
+      ctx.save();
+      ctx.lineCap = 'round';
+      const path = () => {
+        ctx.beginPath();
+        if (e.reason === 'failure') {
+          ctx.moveTo(x - r, y - r);
+          ctx.lineTo(x + r, y + r);
+          ctx.moveTo(x - r, y + r);
+          ctx.lineTo(x + r, y - r);
+        } else {
+          ctx.moveTo(x, y - r * 1.4);
+          ctx.lineTo(x, y + r * 1.4);
+        }
+      };
+      ctx.strokeStyle = '#222';
+      ctx.lineWidth = 8 * dpr;
+      path();
+      ctx.stroke();
+      ctx.strokeStyle = typeof s.stroke === 'function' ? s.stroke(u, k + 1) : s.stroke;
+      ctx.lineWidth = 3 * dpr;
+      path();
+      ctx.stroke();
+      ctx.restore();
+      drawn.push(`${p.jobs[k]}:${e.reason}`);
+    });
+    u.root.dataset.curveEnds = drawn.join(' ');
+  }
+
+  // SVG of the curve-end markers of a stress-strain plot (none on other plots).
+  function curveEndsSvg(u, bx, by) {
+    const p = plots.curves.find((q) => q.u === u);
+    if (!p || !p.ends) return '';
+    let out = '';
+    p.ends.forEach((e, k) => {
+      if (!e) return;
+      const s = u.series[k + 1];
+      const stroke = typeof s.stroke === 'function' ? s.stroke(u, k + 1) : s.stroke;
+      const x = bx + u.valToPos(e.strain, 'x');
+      const y = by + u.valToPos(e.stress, 'y');
+      const d = e.reason === 'failure' ? `M${x - 6} ${y - 6}L${x + 6} ${y + 6}M${x - 6} ${y + 6}L${x + 6} ${y - 6}` : `M${x} ${y - 8}L${x} ${y + 8}`;
+      out += `<path d="${d}" stroke="#222" stroke-width="8" stroke-linecap="round"/><path d="${d}" stroke="${stroke}" stroke-width="3" stroke-linecap="round"><title>${e.reason}</title></path>`;
+    });
+    return out;
   }
 
   // Shear-lag reference lines of Fig. 7: one per (cracks, series), in the calibrated colour of
@@ -1197,7 +1298,7 @@
       const lx = 10 + k * Math.max(120, W / Math.max(1, u.series.length - 1));
       out += `<line x1="${lx}" y1="${ly}" x2="${lx + 24}" y2="${ly}" stroke="${stroke}" stroke-width="2"${dash}/><text x="${lx + 28}" y="${ly + 4}">${esc(s.label)}</text>`;
     });
-    return out + refsSvg(u, bx, by) + '</svg>';
+    return out + refsSvg(u, bx, by) + curveEndsSvg(u, bx, by) + '</svg>';
   }
 
   function addSaveButtons(parent, u, stem) {

@@ -230,6 +230,8 @@ pub struct Sweep {
 pub struct CaseCurve {
     pub adhesion: String,
     pub cracks: String,
+    /// Where the curve ends and why (null in results stored before the field).
+    pub curve_end: Option<crate::engine::result::CurveEnd>,
     #[schema(value_type = Vec<f64>)]
     pub displacement_mm: Value,
     #[schema(value_type = Vec<f64>)]

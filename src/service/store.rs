@@ -248,6 +248,8 @@ pub struct CurveRecord {
     pub cracks: String,
     pub adhesion: String,
     pub curve: String,
+    /// The result's `curve_end` JSON (None in results stored before it).
+    pub curve_end: Option<String>,
 }
 
 /// A stored JSON document.
@@ -839,7 +841,8 @@ impl Store {
                 return Ok(None);
             }
             let mut st = tx.prepare(
-                "SELECT j.id, j.n50, j.cracks, j.adhesion, json_extract(r.result, '$.curve')
+                "SELECT j.id, j.n50, j.cracks, j.adhesion, json_extract(r.result, '$.curve'),
+                        json_extract(r.result, '$.curve_end')
                  FROM jobs j JOIN results r ON r.cache_key = j.cache_key
                  WHERE j.sweep_id = ?1 AND j.status = 'done' ORDER BY j.id",
             )?;
@@ -851,6 +854,7 @@ impl Store {
                         cracks: r.get(2)?,
                         adhesion: r.get(3)?,
                         curve: r.get(4)?,
+                        curve_end: r.get(5)?,
                     })
                 })?
                 .collect::<rusqlite::Result<Vec<_>>>()?;

@@ -210,6 +210,44 @@ async function main() {
       if (drawn < 100) fail(`${c.key}: series colours cover only ${drawn} px`);
     }
 
+    // 3b. Fig. 6 marks where each curve ends (the result's curve_end): a marker drawn on the last
+    // point of every series whose case has one, its reason in the legend label and the note.
+    const ends = await page.evaluate(async (id) => {
+      const r = await fetch(`/api/sweeps/${id}/curves`);
+      const curves = (await r.json()).curves;
+      return window.fraglam.plots.curves.map((p) => {
+        const want = p.jobs.map((j) => (curves.find((c) => c.job_id === j) || {}).curve_end).map((e) => (e ? e.reason : null));
+        const got = (p.u.root.dataset.curveEnds || '').split(' ').filter(Boolean);
+        const labels = p.u.series.slice(1).map((s) => s.label);
+        // dark outline pixels (#222) in a 30 px box around each marker, on the canvas
+        const cv = p.u.root.querySelector('canvas');
+        const g = cv.getContext('2d');
+        const dark = p.ends.map((e) => {
+          if (!e) return null;
+          const x = Math.round(p.u.valToPos(e.strain, 'x', true));
+          const y = Math.round(p.u.valToPos(e.stress, 'y', true));
+          const d = g.getImageData(x - 15, y - 15, 30, 30).data;
+          let n = 0;
+          for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - 34) <= 8 && Math.abs(d[i + 1] - 34) <= 8 && Math.abs(d[i + 2] - 34) <= 8 && d[i + 3] > 200) n++;
+          return n;
+        });
+        const note = (p.u.root.parentElement.querySelector('.curve-end-note') || {}).textContent || '';
+        return { key: p.key, want, got, labels, dark, note };
+      });
+    }, sweep.id);
+    for (const e of ends) {
+      const expected = e.want.filter(Boolean).length;
+      if (expected === 0) fail(`${e.key}: no case has curve_end (${JSON.stringify(e.want)}); the engine reports it for every run`);
+      if (e.got.length !== expected) fail(`${e.key}: ${e.got.length} curve-end markers drawn, expected ${expected}: ${JSON.stringify(e)}`);
+      e.want.forEach((reason, i) => {
+        if (!reason) return;
+        const word = reason === 'failure' ? 'failure' : 'displacement limit';
+        if (!e.labels[i].includes(word)) fail(`${e.key}: legend "${e.labels[i]}" does not name the curve end (${reason})`);
+        if (!(e.dark[i] > 5)) fail(`${e.key}: curve-end marker of series ${i + 1} not on the canvas (${e.dark[i]} outline px)`);
+      });
+      if (!/ends at/.test(e.note)) fail(`${e.key}: no curve-end note: "${e.note}"`);
+    }
+
     // 4. Initial modulus against N50: two lines (aligned, offset), two points each, drawn.
     const mod = await page.evaluate(() => {
       const u = window.fraglam.plots.modulus;

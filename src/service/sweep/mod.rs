@@ -421,6 +421,11 @@ pub async fn curves(State(state): State<AppState>, Id(id): Id) -> Result<Json<Cu
         out.push(CaseCurve {
             adhesion: r.adhesion,
             cracks: r.cracks,
+            // unreadable: as if absent (the curve itself is still drawn)
+            curve_end: r
+                .curve_end
+                .as_deref()
+                .and_then(|t| serde_json::from_str(t).ok()),
             displacement_mm: c["displacement_mm"].take(),
             force_n: c["force_n"].take(),
             group: info.map(|i| i.group.clone()),
