@@ -126,10 +126,18 @@ fn conditions(n50: f64) -> Value {
     json!({"test": "mtct", "resolution": "coarse", "displacement_mm": DISPLACEMENT_MM, "n50": n50})
 }
 
+/// Grip travel of the PVB-only uniaxial tension curve (25 mm gauge: 40 % nominal strain).
+const UT_DISPLACEMENT_MM: f64 = 10.0;
+
+fn ut_conditions() -> Value {
+    json!({"test": "ut", "resolution": "coarse", "displacement_mm": UT_DISPLACEMENT_MM})
+}
+
 /// One synthetic measurement: the specimen (`truth` merged into the spec, packing `seed`) with
 /// noise; the conditions are the nominal ones; the uncertainty is estimated from the scatter.
-fn measurement(n50: f64, truth: &Value, seed: u64) -> Measurement {
-    let mut spec = conditions(n50);
+fn measurement(cond: &Value, truth: &Value, seed: u64) -> Measurement {
+    let disp = cond["displacement_mm"].as_f64().unwrap();
+    let mut spec = cond.clone();
     for (k, v) in truth.as_object().unwrap() {
         spec[k] = v.clone();
     }
@@ -140,7 +148,7 @@ fn measurement(n50: f64, truth: &Value, seed: u64) -> Measurement {
     let peak = fs.iter().cloned().fold(0.0, f64::max);
     let mut rng = Normal(seed.wrapping_mul(7919));
     let x: Vec<f64> = (1..=POINTS)
-        .map(|k| k as f64 * DISPLACEMENT_MM / POINTS as f64)
+        .map(|k| k as f64 * disp / POINTS as f64)
         .collect();
     let y: Vec<f64> = x
         .iter()
@@ -158,15 +166,40 @@ fn measurement(n50: f64, truth: &Value, seed: u64) -> Measurement {
         y,
         sd: None,
     };
-    let c = normalise_conditions(&conditions(n50)).unwrap();
-    Measurement::new(&format!("N50 {n50}"), c, cols, None).unwrap()
+    let name = match cond["n50"].as_f64() {
+        Some(n) => format!("N50 {n}"),
+        None => cond["test"].as_str().unwrap().to_uppercase(),
+    };
+    let c = normalise_conditions(cond).unwrap();
+    Measurement::new(&name, c, cols, None).unwrap()
 }
 
+/// The MTCT curves at N50 10 and 40, specimens on seeds seed0, seed0 + 1.
 fn study(truth: &Value, seed0: u64) -> Vec<Measurement> {
     N50S.iter()
         .enumerate()
-        .map(|(k, &n)| measurement(n, truth, seed0 + k as u64))
+        .map(|(k, &n)| measurement(&conditions(n), truth, seed0 + k as u64))
         .collect()
+}
+
+/// The MTCT curves plus a PVB-only uniaxial tension curve of the same material (seed0 + 2), as
+/// a careful experimentalist adds one: it sees the PVB without cracks or glass.
+fn study_with_ut(truth: &Value, seed0: u64) -> Vec<Measurement> {
+    let mut ms = study(truth, seed0);
+    // only material-level changes reach a UT specimen (no cracks, no glass, no interface)
+    let pvb_only: serde_json::Map<String, Value> = truth
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(k, _)| k.as_str() == "effects" || k.starts_with("pvb"))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    ms.push(measurement(
+        &ut_conditions(),
+        &Value::Object(pvb_only),
+        seed0 + 2,
+    ));
+    ms
 }
 
 /// Coarse search settings for CI (defaults otherwise: 3 model seeds, all effects and inputs).
@@ -180,9 +213,12 @@ fn options() -> DiagnoseOptions {
 }
 
 fn run_case(label: &str, truth: &Value, seed0: u64) -> Diagnosis {
-    let ms = study(truth, seed0);
+    run_on(label, &study(truth, seed0))
+}
+
+fn run_on(label: &str, ms: &[Measurement]) -> Diagnosis {
     let t = Instant::now();
-    let d = diagnose(&[], &ms, &options(), &simulate, &|_, _| {}).unwrap();
+    let d = diagnose(&[], ms, &options(), &simulate, &|_, _| {}).unwrap();
     let show = |c: &CandidateResult| {
         format!(
             "{} {:.3}{} p={:.1e} p_null={:.1e} lambda={:.1} dchi2={:.1} dBIC={:.1} vs_alt={:+.1} gof={:.2}",
@@ -208,7 +244,7 @@ fn run_case(label: &str, truth: &Value, seed0: u64) -> Diagnosis {
         )
     };
     eprintln!(
-        "== {label}: {:?} best {:?} ({:?}) equals {:?}; baseline chi2 {:.1} (controls {:?}) reduced {:.2} n_eff {:.1} gof p {:.2}; {} runs + {} probes in {:.0} s\n   effects: {}\n   inputs: {}\n   {}",
+        "== {label}: {:?} best {:?} ({:?}) equals {:?}; baseline chi2 {:.1} (controls {:?}) reduced {:.2} n_eff {:.1} gof p {:.2}; spread x{:.2} of {} members; {} runs + {} probes in {:.0} s\n   effects: {}\n   inputs: {}\n   {}",
         d.verdict_kind,
         d.best,
         d.best_class,
@@ -218,6 +254,8 @@ fn run_case(label: &str, truth: &Value, seed0: u64) -> Diagnosis {
         d.baseline_reduced_chi2,
         d.baseline_n_eff,
         d.baseline_gof_p,
+        d.spread_factor,
+        d.spread_members,
         d.simulations,
         d.probes,
         t.elapsed().as_secs_f64(),
@@ -263,6 +301,7 @@ fn validation_loop_on_other_specimens() {
         ),
     ];
     check_hidden(&mut check, &hidden);
+    case_wrong_input(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
     assert!(fails.is_empty(), "{}", fails.join("\n"));
 }
@@ -279,41 +318,54 @@ fn check_hidden(check: &mut impl FnMut(bool, String), hidden: &[Hidden]) {
             &json!({"effects": [{"name": effect, param: value}]}),
             seed,
         );
-        check(names(&d, effect), format!("{label}: {}", d.verdict));
-        if let Some(c) = d.candidates.iter().find(|c| c.effect == effect) {
-            let f = &c.fitted[0];
-            // the truth inside the interval, or the fit within 25 % when it is not identifiable
-            let ok = match &f.interval {
-                Some(i) if i.identifiable => i.lo <= value && value <= i.hi,
-                _ => (f.value - value).abs() <= 0.25 * value,
-            };
-            check(ok, format!("{label}: fitted {f:?}"));
-        }
+        check_named(check, &d, label, effect, value);
     }
 }
 
-/// The cases the rule does not pass yet at coarse resolution (README, Validation loop: the
-/// table and the shortfall): a third hidden effect named as another, a confusable pair missed by
-/// the screening grid, a wrong input, a change outside both registries. Run with `--ignored`.
-#[test]
-#[ignore = "shortfall at coarse resolution, see README Validation loop"]
-fn validation_loop_harder_cases() {
-    let t0 = Instant::now();
-    let mut fails: Vec<String> = vec![];
-    let mut check = |ok: bool, what: String| {
-        if !ok {
-            fails.push(what);
-        }
-    };
-    let hidden = [(
-        "crack_band_softening 0.4",
-        "crack_band_softening",
-        "factor",
-        0.4,
-        1081,
-    )];
-    check_hidden(&mut check, &hidden);
-    // a confusable pair: a calibration 3 degC off scales the PVB as a stiffer batch would
+/// `effect` must be named (the answer or one of its equals), its truth `value` inside the fitted
+/// interval (or the fit within 25 % when it is not identifiable).
+fn check_named(
+    check: &mut impl FnMut(bool, String),
+    d: &Diagnosis,
+    label: &str,
+    effect: &str,
+    value: f64,
+) {
+    check(names(d, effect), format!("{label}: {}", d.verdict));
+    if let Some(c) = d.candidates.iter().find(|c| c.effect == effect) {
+        let f = &c.fitted[0];
+        let ok = match &f.interval {
+            Some(i) if i.identifiable => i.lo <= value && value <= i.hi,
+            _ => (f.value - value).abs() <= 0.25 * value,
+        };
+        check(ok, format!("{label}: fitted {f:?}"));
+    }
+}
+
+/// The third different hidden effect: `crack_band_softening` softens the PVB over the cracks,
+/// `temperature` all of it, so on MTCT curves alone they are alike; the study adds a PVB-only
+/// uniaxial tension curve (no cracks: the softening leaves it as it is, a temperature shift does
+/// not). The same specimens without the UT curve must either name it too or call the two equal
+/// and propose a discriminating measurement.
+fn case_third_effect(check: &mut impl FnMut(bool, String)) {
+    let (effect, value, seed) = ("crack_band_softening", 0.4, 1081);
+    let truth = json!({"effects": [{"name": effect, "factor": value}]});
+    let d = run_on(
+        "crack_band_softening 0.4, MTCT + UT",
+        &study_with_ut(&truth, seed),
+    );
+    check_named(check, &d, "crack_band_softening 0.4 + UT", effect, value);
+    let d = run_on("crack_band_softening 0.4, MTCT only", &study(&truth, seed));
+    check(
+        names(&d, effect) || (d.verdict_kind == VerdictKind::Equal && d.discrimination.is_some()),
+        format!("crack_band_softening, MTCT only: {}", d.verdict),
+    );
+}
+
+/// A confusable pair: a calibration 3 degC off scales the PVB as a stiffer batch would; the
+/// answer must call them equal (an effect and an input: confusable) and name a discriminating
+/// measurement.
+fn case_confusable(check: &mut impl FnMut(bool, String)) {
     let d = run_case(
         "temperature reference 23 degC (confusable)",
         &json!({"effects": [{"name": "temperature", "reference_c": 23.0}]}),
@@ -325,7 +377,11 @@ fn validation_loop_harder_cases() {
             && names(&d, "temperature"),
         format!("confusable: {}", d.verdict),
     );
-    // a wrong input: a thinner interlayer than the nominal 0.76 mm
+}
+
+/// A wrong input: a thinner interlayer (0.62 mm) than the nominal 0.76 mm, reported as the input
+/// with its interval holding the truth.
+fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
     let d = run_case(
         "interlayer 0.62 mm (wrong input)",
         &json!({"interlayer_mm": 0.62}),
@@ -335,7 +391,18 @@ fn validation_loop_harder_cases() {
         d.best_class.as_deref() == Some("input") && names(&d, "interlayer_mm"),
         format!("wrong input: {}", d.verdict),
     );
-    // outside both registries: offset cracks where the conditions say aligned
+    if let Some(c) = d.inputs.iter().find(|c| c.effect == "interlayer_mm") {
+        let f = &c.fitted[0];
+        let ok = match &f.interval {
+            Some(i) if i.identifiable => i.lo <= 0.62 && 0.62 <= i.hi,
+            _ => (f.value - 0.62).abs() <= 0.05 * 0.62,
+        };
+        check(ok, format!("wrong input: fitted {f:?}"));
+    }
+}
+
+/// Outside both registries: offset cracks where the conditions say aligned.
+fn case_offset(check: &mut impl FnMut(bool, String)) {
     let d = run_case(
         "offset cracks (outside both registries)",
         &json!({"cracks": "offset"}),
@@ -345,6 +412,24 @@ fn validation_loop_harder_cases() {
         d.verdict_kind != VerdictKind::Explains && d.verdict_kind != VerdictKind::NoEffectNeeded,
         format!("outside: {}", d.verdict),
     );
+}
+
+/// The cases that take longer than CI affords (README, Validation loop: which are where). Run
+/// with `--ignored`.
+#[test]
+#[ignore = "slow: run with --ignored (README Validation loop)"]
+fn validation_loop_harder_cases() {
+    let t0 = Instant::now();
+    let mut fails: Vec<String> = vec![];
+    let mut check = |ok: bool, what: String| {
+        if !ok {
+            fails.push(what);
+        }
+    };
+    case_third_effect(&mut check);
+    case_confusable(&mut check);
+    case_wrong_input(&mut check);
+    case_offset(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
     assert!(fails.is_empty(), "{}", fails.join("\n"));
 }

@@ -6,6 +6,13 @@
 //! orders of magnitude stiffer and the stable time step (sqrt(m / k)) tiny, so one candidate run
 //! took 0.5-1.2 million steps. A user may widen a window up to the registry bounds
 //! (`bounds` in the request); every candidate run also has a step budget (see `diagnose.rs`).
+//!
+//! Each window also names its parameter's *neutral* value, where the effect is off (no debond,
+//! full adhesion, no Maxwell branch, the calibration at the test's own temperature, no
+//! softening): the diagnosis's screening grid crowds its points towards it (a small true effect
+//! is a small step from the neutral value), and a trial at the neutral value is the baseline
+//! itself. `glass_contact` has none inside its window (off is a zero stiffness, below the log
+//! window).
 
 /// A default window for one effect parameter.
 #[derive(Debug, Clone, Copy)]
@@ -15,6 +22,32 @@ pub struct Window {
     pub min: f64,
     pub max: f64,
     pub source: &'static str,
+    /// Where the effect is off.
+    pub neutral: Neutral,
+}
+
+/// The value of a parameter at which its effect is off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Neutral {
+    /// This value.
+    Value(f64),
+    /// The test temperature of the measurement (`temperature_c`): a calibration at the test's own
+    /// temperature shifts nothing.
+    TestTemperature,
+    /// No value in the window turns the effect off.
+    Outside,
+}
+
+impl Window {
+    /// The neutral value for a plan's test conditions (the caller checks it lies in the window
+    /// it searches).
+    pub fn neutral_value(&self, plan: &crate::input::Plan) -> Option<f64> {
+        match self.neutral {
+            Neutral::Value(v) => Some(v),
+            Neutral::TestTemperature => Some(plan.temperature_c),
+            Neutral::Outside => None,
+        }
+    }
 }
 
 /// The default windows (parameters not listed use their registry bounds).
@@ -25,6 +58,7 @@ pub const WINDOWS: &[Window] = &[
         min: 0.0,
         max: 8.0,
         source: "half the longest fragment of the paper's MTCT series (N50 = 10: 50 / sqrt(10) = 15.8 mm); a longer debond frees whole fragments",
+        neutral: Neutral::Value(0.0),
     },
     Window {
         effect: "adhesion_loss",
@@ -32,6 +66,7 @@ pub const WINDOWS: &[Window] = &[
         min: 0.1,
         max: 1.0,
         source: "adhesion of weathered PVB laminates falls to a fraction of the new value, not to nothing (Ensslen 2007); below 0.1 the interface carries nothing measurable",
+        neutral: Neutral::Value(1.0),
     },
     Window {
         effect: "pvb_rate",
@@ -39,6 +74,7 @@ pub const WINDOWS: &[Window] = &[
         min: 0.0,
         max: 10.0,
         source: "PVB modulus rises about a decade from the calibration rate (0.01 1/s) to the grip rate of the tests (~1.6 1/s) (Hooper, Blackman & Dear 2012)",
+        neutral: Neutral::Value(0.0),
     },
     Window {
         effect: "temperature",
@@ -46,6 +82,7 @@ pub const WINDOWS: &[Window] = &[
         min: 0.0,
         max: 40.0,
         source: "a calibration done in a laboratory: 0-40 degC around the standard 23 degC atmosphere (ISO 291); -40 degC makes a run ~1e6 steps",
+        neutral: Neutral::TestTemperature,
     },
     Window {
         effect: "glass_contact",
@@ -53,6 +90,7 @@ pub const WINDOWS: &[Window] = &[
         min: 1e-4,
         max: 0.01,
         source: "rough crack faces touch over a small part of their area (our estimate); above 1 % of the lattice stiffness one run costs 10-30x the baseline",
+        neutral: Neutral::Outside,
     },
     Window {
         effect: "crack_band_softening",
@@ -60,6 +98,7 @@ pub const WINDOWS: &[Window] = &[
         min: 0.1,
         max: 1.0,
         source: "stress-whitened PVB over a crack keeps part of its stiffness (Del Linz et al. 2017); registry lower bound 0.05 left to the user",
+        neutral: Neutral::Value(1.0),
     },
 ];
 

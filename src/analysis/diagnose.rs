@@ -374,6 +374,14 @@ pub struct Diagnosis {
     /// baseline's own chi^2 sits among specimens without a missing effect).
     #[serde(default)]
     pub null_baseline_chi2: Vec<f64>,
+    /// Baseline members behind the model spread (the ensemble's seeds plus the control seeds,
+    /// `ensemble::pooled_sd`).
+    #[serde(default)]
+    pub spread_members: usize,
+    /// The spread's one-sided 95 % upper-confidence factor for that many members.
+    #[serde(default = "nan")]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    pub spread_factor: f64,
     #[serde(default)]
     pub step_budget: u64,
     /// Effects, ranked.
@@ -437,7 +445,45 @@ impl Axis {
             .map(|k| self.value_at(a + (b - a) * k as f64 / (n - 1) as f64))
             .collect()
     }
+    /// The screening grid: without a neutral value the even grid of [`Axis::grid`]; with one,
+    /// points spaced geometrically from it towards each end of the window (offsets
+    /// side x [`NEAR_NEUTRAL`]^(k / (p - 1)), k = 0..p, p per side: all `n` on one side, n / 2
+    /// rounded up on each of two), so a small true shift has a point near it. The neutral value
+    /// itself is the baseline and not in the list. Sorted.
+    fn screen_grid(self, n: usize, neutral: Option<f64>) -> Vec<f64> {
+        let Some(z) = neutral else {
+            return self.grid(n);
+        };
+        let tol = 1e-9 * (self.hi - self.lo);
+        let sides: Vec<(f64, f64)> = [(-1.0, z - self.lo), (1.0, self.hi - z)]
+            .into_iter()
+            .filter(|s| s.1 > tol)
+            .collect();
+        let per = if sides.len() == 2 { n.div_ceil(2) } else { n };
+        let mut out: Vec<f64> = sides
+            .iter()
+            .flat_map(|&(sign, len)| {
+                (0..per).map(move |k| {
+                    let f = if per > 1 {
+                        NEAR_NEUTRAL.powf(k as f64 / (per - 1) as f64)
+                    } else {
+                        NEAR_NEUTRAL.sqrt()
+                    };
+                    (z + sign * len * f).clamp(self.lo, self.hi)
+                })
+            })
+            .collect();
+        out.sort_by(f64::total_cmp);
+        out.dedup_by(|a, b| (*a - *b).abs() <= tol);
+        out
+    }
 }
+
+/// Smallest screening offset from a neutral value, as a fraction of the window's side: three
+/// octaves. With 4 points on a side neighbours are a factor 2 apart, and for a response linear in
+/// the offset the better of the two points around a true offset removes at least 8/9 of its misfit
+/// (the worst case is a true offset 1.5 x the smaller point); with 2 on a side (a factor 8) 40 %.
+const NEAR_NEUTRAL: f64 = 0.125;
 
 /// What a candidate changes.
 #[derive(Clone, Copy)]
@@ -521,13 +567,14 @@ impl Evaluator<'_> {
         })
     }
 
-    /// Ensemble statistics of each trial on (its version of) the measurements.
+    /// Ensemble statistics of each trial on (its version of) the measurements; with a `budget`,
+    /// trials are probed first and those over it not run.
     fn stats(
         &self,
         trials: &[Trial],
         ms: &[Measurement],
         seeds: &[u64],
-        probe: bool,
+        budget: Option<u64>,
     ) -> Vec<Result<Vec<ModelStats>, String>> {
         let keys = memo_keys(trials, ms, seeds);
         let todo: Vec<usize> = {
@@ -537,7 +584,7 @@ impl Evaluator<'_> {
                 .collect()
         };
         let (mut prepared, mut failed) = prepare(trials, &todo, ms, seeds);
-        if let (true, Some(budget)) = (probe, self.budget) {
+        if let Some(budget) = budget {
             prepared = self.drop_over_budget(prepared, budget, &mut failed);
         }
         let members = self.run_members(&prepared, seeds);
@@ -657,7 +704,7 @@ impl Evaluator<'_> {
         seeds: &[u64],
         weights: &[Vec<f64>],
     ) -> Vec<Result<Score, String>> {
-        let st = self.stats(trials, ms, seeds, true);
+        let st = self.stats(trials, ms, seeds, self.budget);
         trials
             .iter()
             .zip(st)
@@ -728,6 +775,9 @@ struct Cand {
     fit_idx: Vec<usize>,
     /// For an input: nominal value (first measurement).
     nominal: Option<f64>,
+    /// Per axis: the value where the candidate is off (`bounds.rs`; an input's factor 1), if it
+    /// lies in the window. A trial with every axis there is the baseline.
+    neutral: Vec<Option<f64>>,
     start: Vec<f64>,
     screen: Vec<(Vec<f64>, f64)>,
     screen_best: (Vec<f64>, f64),
@@ -759,7 +809,23 @@ impl Cand {
         }
         p
     }
+    /// Whether `values` is the neutral point (every axis at its neutral value).
+    fn is_neutral(&self, values: &[f64]) -> bool {
+        !self.neutral.is_empty()
+            && self
+                .neutral
+                .iter()
+                .zip(values)
+                .all(|(z, v)| z.is_some_and(|z| (z - v).abs() <= 1e-12 * z.abs().max(1.0)))
+    }
     fn trial(&self, model: &[EffectSpec], values: &[f64]) -> Trial {
+        if self.is_neutral(values) {
+            // the candidate is off: the baseline itself (memoised, no new runs)
+            return Trial {
+                effects: model.to_vec(),
+                input: None,
+            };
+        }
         match self.subject {
             Subject::Effect(info) => {
                 let mut effects = model.to_vec();
@@ -778,30 +844,47 @@ impl Cand {
             },
         }
     }
-    fn record(&mut self, full: bool, v: Vec<f64>, r: Result<Score, String>) {
+    /// Record a full-ensemble trial (the profile).
+    fn record(&mut self, v: Vec<f64>, r: Result<Score, String>) {
         match r {
             Ok(s) => {
-                if full {
-                    self.full.push((v.clone(), s.chi2));
-                    if self.best.as_ref().is_none_or(|b| s.chi2 < b.1.chi2) {
-                        self.best = Some((v, s));
-                    }
-                } else {
-                    self.screen.push((v.clone(), s.chi2));
-                    if s.chi2 < self.screen_best.1 {
-                        self.screen_best = (v, s.chi2);
-                    }
+                self.full.push((v.clone(), s.chi2));
+                if self.best.as_ref().is_none_or(|b| s.chi2 < b.1.chi2) {
+                    self.best = Some((v, s));
                 }
             }
-            Err(e) => {
-                if e.starts_with(OVER_BUDGET) {
-                    self.over_budget += 1;
-                }
-                if self.notes.len() < 3 {
-                    self.notes.push(format!("trial {v:?}: {e}"));
-                }
-            }
+            Err(e) => self.failed(&v, e),
         }
+    }
+    /// Record a screening trial (its chi^2).
+    fn record_screen(&mut self, v: Vec<f64>, r: Result<f64, String>) {
+        match r {
+            Ok(chi2) => {
+                self.screen.push((v.clone(), chi2));
+                if chi2 < self.screen_best.1 {
+                    self.screen_best = (v, chi2);
+                }
+            }
+            Err(e) => self.failed(&v, e),
+        }
+    }
+    fn failed(&mut self, v: &[f64], e: String) {
+        if e.starts_with(OVER_BUDGET) {
+            self.over_budget += 1;
+        }
+        if self.notes.len() < 3 {
+            self.notes.push(format!("trial {v:?}: {e}"));
+        }
+    }
+    /// The sorted values of axis `j` the search steps between: the screening grid (for the first
+    /// axis, else the axis's grid) and the neutral value.
+    fn axis_points(&self, j: usize, grid_n: usize) -> Vec<f64> {
+        let ax = self.axes[j].2;
+        let mut pts = ax.screen_grid(grid_n, self.neutral[j]);
+        pts.extend(self.neutral[j]);
+        pts.sort_by(f64::total_cmp);
+        pts.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * a.abs().max(1.0));
+        pts
     }
     fn current(&self) -> Vec<f64> {
         self.best
@@ -835,6 +918,7 @@ fn build_cands(
         axes: vec![],
         fit_idx: vec![],
         nominal: None,
+        neutral: vec![],
         start: vec![],
         screen: vec![],
         screen_best: (vec![], f64::INFINITY),
@@ -844,6 +928,9 @@ fn build_cands(
         over_budget: 0,
         refined: false,
     };
+    let p0 = ms[0]
+        .plan(&[], 0)
+        .map_err(|e| format!("measurement `{}`: {}: {}", ms[0].name, e.field, e.message))?;
     let mut out = vec![];
     for info in effects {
         let mut c = blank(Subject::Effect(info));
@@ -864,16 +951,23 @@ fn build_cands(
                 hi,
                 log: lo > 0.0 && hi / lo >= 100.0,
             };
+            let z = bounds::window(info.name, q.name)
+                .and_then(|w| w.neutral_value(&p0))
+                .filter(|z| (lo..=hi).contains(z));
             c.axes.push((q.name.into(), q.unit.into(), ax, source));
+            c.neutral.push(z);
             c.fit_idx.push(k);
             c.start.push(q.default.clamp(lo, hi));
         }
         out.push(c);
     }
-    let p0 = ms[0]
-        .plan(&[], 0)
-        .map_err(|e| format!("measurement `{}`: {}: {}", ms[0].name, e.field, e.message))?;
+    let plans: Vec<crate::input::Plan> = ms.iter().filter_map(|m| m.plan(&[], 0).ok()).collect();
     for info in ins {
+        // the nominal value of the first measurement whose specimen has the input (`inputs.rs`);
+        // an input no measurement has is not a candidate
+        let Some(p) = plans.iter().find(|p| info.tests.contains(&p.test.as_str())) else {
+            continue;
+        };
         let mut c = blank(Subject::Input(info));
         let ax = Axis {
             lo: info.lo_factor,
@@ -882,7 +976,8 @@ fn build_cands(
         };
         c.axes
             .push((info.name.into(), info.unit.into(), ax, info.source.into()));
-        c.nominal = Some(inputs::nominal(info, &p0));
+        c.nominal = Some(inputs::nominal(info, p));
+        c.neutral.push(Some(1.0));
         c.start.push(1.0);
         out.push(c);
     }
@@ -899,37 +994,51 @@ struct Refine<'a> {
     iters: usize,
 }
 
-/// Stage 2 for one candidate: full-ensemble grid per parameter, then golden section in the
-/// bracket around the best grid point (coordinate descent over parameters).
+/// Stage 2 for one candidate, per parameter (coordinate descent): the full ensemble at the
+/// screening best and its neighbours among the screening points and the neutral value, walking
+/// on while the best is at an edge of what was evaluated (these are the profile for the
+/// interval), then golden section in the bracket around the best point.
 fn refine(c: &mut Cand, ev: &Evaluator, r: &Refine) {
     for j in 0..c.axes.len() {
         let ax = c.axes[j].2;
-        let grid = ax.grid(r.grid_n);
+        let pts = c.axis_points(j, r.grid_n);
         let base = c.current();
-        let vs: Vec<Vec<f64>> = grid
-            .iter()
-            .map(|&g| {
-                let mut v = base.clone();
-                v[j] = g;
-                v
-            })
-            .collect();
-        let ts: Vec<Trial> = vs.iter().map(|v| c.trial(r.model, v)).collect();
-        for (v, s) in vs.into_iter().zip(ev.score(&ts, r.ms, r.seeds, r.weights)) {
-            c.record(true, v, s);
+        let k0 = nearest(&pts, base[j]);
+        let mut f: Vec<Option<f64>> = vec![None; pts.len()];
+        let mut todo = vec![k0.saturating_sub(1), k0, (k0 + 1).min(pts.len() - 1)];
+        let mut kbest = k0;
+        loop {
+            todo.retain(|&k| f[k].is_none());
+            todo.dedup();
+            if todo.is_empty() {
+                break;
+            }
+            let vs: Vec<Vec<f64>> = todo
+                .iter()
+                .map(|&k| {
+                    let mut v = base.clone();
+                    v[j] = pts[k];
+                    v
+                })
+                .collect();
+            let ts: Vec<Trial> = vs.iter().map(|v| c.trial(r.model, v)).collect();
+            for ((v, s), &k) in vs
+                .into_iter()
+                .zip(ev.score(&ts, r.ms, r.seeds, r.weights))
+                .zip(&todo)
+            {
+                f[k] = Some(s.as_ref().map(|s| s.chi2).unwrap_or(f64::INFINITY));
+                c.record(v, s);
+            }
+            kbest = (0..pts.len())
+                .filter(|&k| f[k].is_some())
+                .min_by(|&a, &b| f[a].unwrap().total_cmp(&f[b].unwrap()))
+                .unwrap_or(k0);
+            todo = vec![kbest.saturating_sub(1), (kbest + 1).min(pts.len() - 1)];
         }
-        let Some(best_v) = c.best.as_ref().map(|b| b.0[j]) else {
-            continue;
-        };
-        let k = grid
-            .iter()
-            .enumerate()
-            .min_by(|a, b| (a.1 - best_v).abs().total_cmp(&(b.1 - best_v).abs()))
-            .map(|x| x.0)
-            .unwrap_or(0);
         let (mut a, mut b) = (
-            ax.u_of(grid[k.saturating_sub(1)]),
-            ax.u_of(grid[(k + 1).min(grid.len() - 1)]),
+            ax.u_of(pts[kbest.saturating_sub(1)]),
+            ax.u_of(pts[(kbest + 1).min(pts.len() - 1)]),
         );
         let g = (5f64.sqrt() - 1.0) / 2.0;
         let eval = |c: &mut Cand, u: f64| -> f64 {
@@ -939,7 +1048,7 @@ fn refine(c: &mut Cand, ev: &Evaluator, r: &Refine) {
                 .score(&[c.trial(r.model, &v)], r.ms, r.seeds, r.weights)
                 .remove(0);
             let f = s.as_ref().map(|s| s.chi2).unwrap_or(f64::INFINITY);
-            c.record(true, v, s);
+            c.record(v, s);
             f
         };
         let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
@@ -959,6 +1068,15 @@ fn refine(c: &mut Cand, ev: &Evaluator, r: &Refine) {
         }
     }
     c.refined = true;
+}
+
+/// Index of the value in `pts` nearest to `v`.
+fn nearest(pts: &[f64], v: f64) -> usize {
+    pts.iter()
+        .enumerate()
+        .min_by(|a, b| (a.1 - v).abs().total_cmp(&(b.1 - v).abs()))
+        .map(|x| x.0)
+        .unwrap_or(0)
 }
 
 fn sensitive(trials: &[(Vec<f64>, f64)]) -> bool {
@@ -1306,19 +1424,23 @@ pub fn diagnose(
     let est = rows
         * (nseeds
             + null_n
-            + cands.len() * grid_n * screen.len()
-            + 2 * top * (grid_n + iters) * nseeds);
+            + (cands.len() * grid_n + 1) * screen.len()
+            + 2 * top * (3 + iters) * nseeds);
     ev.total.store(est, Ordering::Relaxed);
-    // baseline: full ensemble, its spread the fixed model uncertainty of every trial
+    // baseline: the full ensemble and the control specimens of the null (`null.rs`), the
+    // baseline on other seeds: together they estimate the model's spread, the fixed model
+    // uncertainty of every trial
     let base_trial = Trial {
         effects: model.to_vec(),
         input: None,
     };
     let base_stats = ev
-        .stats(std::slice::from_ref(&base_trial), ms, &seeds, false)
+        .stats(std::slice::from_ref(&base_trial), ms, &seeds, None)
         .remove(0)
         .map_err(|e| format!("baseline model: {e}"))?;
-    let weights: Vec<Vec<f64>> = base_stats.iter().map(|s| s.sd.clone()).collect();
+    let ctl_stats = control_runs(&ev, &base_trial, ms, &null_seeds)?;
+    let weights = pooled_weights(ms, &base_stats, &ctl_stats);
+    let spread_members = nseeds + ctl_stats.len();
     let base_cmp = compare::evaluate_stats(model, ms, None, &base_stats, Some(&weights))?;
     let base_steps = base_stats.iter().map(|s| s.steps).max().unwrap_or(0);
     let factor = opts.step_budget_factor.unwrap_or(STEP_BUDGET_FACTOR);
@@ -1331,30 +1453,19 @@ pub fn diagnose(
     };
     let ne0 = base_cmp.n_eff;
     let base_gof_p = 1.0 - stats::chi2_cdf(base.chi2 * ne0 / base.n, ne0.max(1.0));
-    let ctl = controls(&ev, &base_trial, ms, &null_seeds, &base_stats, &weights)?;
-    let base_screen = ev
-        .stats(std::slice::from_ref(&base_trial), ms, &screen, false)
-        .remove(0)
-        .and_then(|s| compare::evaluate_stats(model, ms, None, &s, Some(&weights)))
-        .map(|c| c.chi2)
-        .map_err(|e| format!("baseline model: {e}"))?;
-    // stage 1: screening
-    let mut trials = vec![];
-    let mut owners = vec![];
-    for (ci, c) in cands.iter().enumerate() {
-        for g in c.axes[0].2.grid(grid_n) {
-            let mut v = c.start.clone();
-            v[0] = g;
-            trials.push(c.trial(model, &v));
-            owners.push((ci, v));
-        }
-    }
-    for ((ci, v), s) in owners
-        .into_iter()
-        .zip(ev.score(&trials, ms, &screen, &weights))
-    {
-        cands[ci].record(false, v, s);
-    }
+    let ctl = controls(ms, &null_seeds, &ctl_stats, &base_stats, &weights);
+    // stage 1: screening (coarse resolution, the screening seeds)
+    let sc = Screen {
+        model,
+        ms,
+        seeds: &screen,
+        weights: &weights,
+        base: &base_stats,
+        grid_n,
+        factor,
+    };
+    screening(&mut cands, &ev, &sc)?;
+    let base_screen = base.chi2;
     // stage 2: the best effects and the best inputs that beat the baseline at screening
     let pick = |want_input: bool| -> Vec<usize> {
         let mut o: Vec<usize> = (0..cands.len())
@@ -1443,6 +1554,8 @@ pub fn diagnose(
         seeds,
         null_seeds,
         null_baseline_chi2: ctl.iter().map(|c| c.chi2_0).collect(),
+        spread_members,
+        spread_factor: ensemble::spread_factor(spread_members),
         step_budget: budget,
         candidates: effects,
         inputs: ins,
@@ -1474,37 +1587,137 @@ struct NullFit {
     samples: usize,
 }
 
-/// Run the baseline on the control seeds and make the control pseudo-measurements.
-fn controls(
+/// Run the baseline on the control seeds (one single-seed prediction per seed).
+fn control_runs(
     ev: &Evaluator,
     base: &Trial,
     ms: &[Measurement],
     seeds: &[u64],
-    base_stats: &[ModelStats],
-    weights: &[Vec<f64>],
-) -> Result<Vec<Control>, String> {
-    let members: Vec<Result<Vec<ModelStats>, String>> = seeds
+) -> Result<Vec<Vec<ModelStats>>, String> {
+    seeds
         .par_iter()
         .map(|&s| {
-            ev.stats(std::slice::from_ref(base), ms, &[s], false)
+            ev.stats(std::slice::from_ref(base), ms, &[s], None)
                 .remove(0)
+                .map_err(|e| format!("control seed {s}: {e}"))
         })
-        .collect();
-    members
-        .into_iter()
+        .collect()
+}
+
+/// The model spread per measurement, pooled over the ensemble's members and the controls (all
+/// the baseline, `ensemble::pooled_sd`): the fixed weights of the diagnosis.
+fn pooled_weights(
+    ms: &[Measurement],
+    base: &[ModelStats],
+    ctl: &[Vec<ModelStats>],
+) -> Vec<Vec<f64>> {
+    ms.iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let sets: Vec<&ModelStats> = std::iter::once(&base[i])
+                .chain(ctl.iter().map(|c| &c[i]))
+                .collect();
+            ensemble::pooled_sd(m, &sets)
+        })
+        .collect()
+}
+
+/// The control pseudo-measurements: each control run plus noise of the measurement's
+/// uncertainty (`null.rs`), with its chi^2 against the baseline.
+fn controls(
+    ms: &[Measurement],
+    seeds: &[u64],
+    ctl: &[Vec<ModelStats>],
+    base_stats: &[ModelStats],
+    weights: &[Vec<f64>],
+) -> Vec<Control> {
+    ctl.iter()
         .zip(seeds)
         .map(|(st, &seed)| {
-            let st = st.map_err(|e| format!("control seed {seed}: {e}"))?;
             let mut rng = null::Normal::new(seed.wrapping_mul(0x2545_F491_4F6C_DD1D));
             let y: Vec<Vec<f64>> = ms
                 .iter()
-                .zip(&st)
+                .zip(st)
                 .map(|(m, s)| null::with_noise(&s.mean, &m.sd, &mut rng))
                 .collect();
             let chi2_0 = control_chi2(&y, ms, base_stats, weights);
-            Ok(Control { y, chi2_0 })
+            Control { y, chi2_0 }
         })
         .collect()
+}
+
+/// Stage 1 context.
+struct Screen<'a> {
+    model: &'a [EffectSpec],
+    ms: &'a [Measurement],
+    seeds: &'a [u64],
+    weights: &'a [Vec<f64>],
+    /// The full baseline ensemble on the measurements.
+    base: &'a [ModelStats],
+    grid_n: usize,
+    /// Step budget factor.
+    factor: f64,
+}
+
+/// The measurements at coarse resolution (unchanged when they are coarse already).
+fn coarse(ms: &[Measurement]) -> Vec<Measurement> {
+    ms.iter()
+        .map(|m| {
+            let mut c = m.clone();
+            c.conditions
+                .insert("resolution".into(), serde_json::Value::from("coarse"));
+            c
+        })
+        .collect()
+}
+
+/// Stage 1: every candidate on its screening grid and at its neutral value (the baseline, free),
+/// with the screening seeds at coarse resolution (multi-fidelity). A trial's prediction is the
+/// full baseline's mean plus the change the candidate makes to the screening baseline (same
+/// seeds, same resolution), mu_0 + (mu_t,s - mu_0,s): the screening seeds' packing and the
+/// resolution largely cancel in the change, and the chi^2 is on the diagnosis's weights, so a
+/// candidate beats the baseline at screening when its change moves the full baseline towards
+/// the data. Trials over the step budget (the factor times the screening baseline's steps) are
+/// not run.
+fn screening(cands: &mut [Cand], ev: &Evaluator, sc: &Screen) -> Result<(), String> {
+    let cms = coarse(sc.ms);
+    let base_trial = Trial {
+        effects: sc.model.to_vec(),
+        input: None,
+    };
+    let sbase = ev
+        .stats(std::slice::from_ref(&base_trial), &cms, sc.seeds, None)
+        .remove(0)
+        .map_err(|e| format!("baseline model (screening): {e}"))?;
+    let steps = sbase.iter().map(|s| s.steps).max().unwrap_or(0);
+    let budget = ((steps.max(1) as f64) * sc.factor).ceil() as u64;
+    let mut trials = vec![];
+    let mut owners = vec![];
+    for (ci, c) in cands.iter().enumerate() {
+        for g in c.axis_points(0, sc.grid_n) {
+            let mut v = c.start.clone();
+            v[0] = g;
+            trials.push(c.trial(sc.model, &v));
+            owners.push((ci, v));
+        }
+    }
+    let st = ev.stats(&trials, &cms, sc.seeds, Some(budget));
+    for ((ci, v), s) in owners.into_iter().zip(st) {
+        let chi2 = s.map(|st| {
+            sc.ms
+                .iter()
+                .enumerate()
+                .map(|(i, m)| {
+                    let pred: Vec<f64> = (0..m.y.len())
+                        .map(|j| sc.base[i].mean[j] + st[i].mean[j] - sbase[i].mean[j])
+                        .collect();
+                    null::chi2(&m.y, &pred, &m.sd, &sc.weights[i])
+                })
+                .sum::<f64>()
+        });
+        cands[ci].record_screen(v, chi2);
+    }
+    Ok(())
 }
 
 /// chi^2 of a control's values against model statistics, on the diagnosis's fixed weights.
@@ -1527,7 +1740,7 @@ fn control_chi2(
 fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[ModelStats]) -> NullFit {
     let ts: Vec<Trial> = c.full.iter().map(|(v, _)| c.trial(r.model, v)).collect();
     let st: Vec<Vec<ModelStats>> = ev
-        .stats(&ts, r.ms, r.seeds, false)
+        .stats(&ts, r.ms, r.seeds, None)
         .into_iter()
         .filter_map(Result::ok)
         .collect();
@@ -1629,7 +1842,7 @@ fn discriminating(
         .par_iter()
         .map(|(_, m)| {
             let one = std::slice::from_ref(m);
-            let mut s = ev.stats(tr, one, seeds, true).into_iter();
+            let mut s = ev.stats(tr, one, seeds, ev.budget).into_iter();
             let a = s.next().unwrap_or_else(|| Err("no result".into()))?;
             let b = s.next().unwrap_or_else(|| Err("no result".into()))?;
             Ok((a[0].clone(), b[0].clone()))
@@ -1766,5 +1979,34 @@ mod tests {
             log: false,
         };
         assert_eq!(lin.grid(5), vec![0.0, 5.0, 10.0, 15.0, 20.0]);
+        // no neutral value: the even grid
+        assert_eq!(lin.screen_grid(5, None), lin.grid(5));
+    }
+
+    #[test]
+    fn screening_grid_crowds_towards_the_neutral_value() {
+        // a temperature window 0-40 degC around a test at 20 degC: two points a side, the nearer
+        // at 1/8 of the side
+        let t = Axis {
+            lo: 0.0,
+            hi: 40.0,
+            log: false,
+        };
+        assert_eq!(t.screen_grid(4, Some(20.0)), vec![0.0, 17.5, 22.5, 40.0]);
+        // one-sided (no debond at the lower bound): four points a factor 2 apart
+        let d = Axis {
+            lo: 0.0,
+            hi: 8.0,
+            log: false,
+        };
+        assert_eq!(d.screen_grid(4, Some(0.0)), vec![1.0, 2.0, 4.0, 8.0]);
+        // five points on two sides: three each, sqrt(8) apart
+        let g = t.screen_grid(5, Some(20.0));
+        assert_eq!(g.len(), 6);
+        assert!(
+            (g[2] - 17.5).abs() < 1e-12 && (g[3] - 22.5).abs() < 1e-12,
+            "{g:?}"
+        );
+        assert!((g[1] - (20.0 - 20.0 / 8f64.sqrt())).abs() < 1e-9, "{g:?}");
     }
 }

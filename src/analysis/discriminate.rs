@@ -4,7 +4,9 @@
 //! equally well, both are simulated under other conditions derived from a measured curve: another
 //! fragment density (N50 / 2, 2 N50), the other crack layout, a test temperature of 0 or 40 degC,
 //! half or twice the grip speed, loading to twice the displacement, the other test (TCT for an
-//! MTCT curve and back). Under each condition j the expected uncertainty of a new measurement of
+//! MTCT curve and back), and a PVB-only uniaxial tension (UT) of the same material to
+//! [`UT_STRAIN`] (it tells a change of the PVB itself from one at the cracks or the interface).
+//! Under each condition j the expected uncertainty of a new measurement of
 //! the difference is sigma_j = sqrt((e rms(y_a))^2 + sd_a,j^2 + sd_b,j^2), with e the relative
 //! noise of the measured curve and sd_a, sd_b the ensembles' spreads, and the separation is the rms
 //! over the curve of (y_a - y_b) / sigma. The condition with the largest separation is named, with
@@ -17,6 +19,8 @@ use serde_json::Value;
 
 /// Points of a predicted curve under a new condition.
 const POINTS: usize = 40;
+/// Nominal strain of the proposed UT test (the PVB's small-strain and yield regime).
+const UT_STRAIN: f64 = 0.4;
 
 /// Separation of two alternatives under one condition.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,7 +96,38 @@ pub fn variants(m: &Measurement) -> Vec<(String, Measurement)> {
     if m.x_name == "displacement_mm" && plan.test != crate::input::TestKind::Ut {
         out.extend(other_test(m, &plan, last));
     }
+    if plan.test != crate::input::TestKind::Ut {
+        out.extend(pvb_only_test(m));
+    }
     out
+}
+
+/// A PVB-only uniaxial tension test of the same material at the same temperature and rate, to
+/// [`UT_STRAIN`] nominal strain, if it plans.
+fn pvb_only_test(m: &Measurement) -> Option<(String, Measurement)> {
+    let mut c2 = serde_json::Map::new();
+    for k in ["resolution", "temperature_c", "speed_mm_s", "pvb", "seed"] {
+        if let Some(v) = m.conditions.get(k) {
+            c2.insert(k.into(), v.clone());
+        }
+    }
+    c2.insert("test".into(), Value::from("ut"));
+    let probe = crate::input::parse_spec(&Value::Object(c2.clone())).ok()?;
+    let x_to = if m.x_name == "strain" {
+        UT_STRAIN
+    } else {
+        UT_STRAIN * probe.gauge_length_mm()
+    };
+    let t = curve_template(m, c2, x_to);
+    t.plan(&[], 0).is_ok().then(|| {
+        (
+            format!(
+                "a PVB-only uniaxial tension test (UT) to {:.0} % strain",
+                100.0 * UT_STRAIN
+            ),
+            t,
+        )
+    })
 }
 
 /// One-condition changes of a measured curve: (label, condition, new value, x range end).
@@ -260,6 +295,7 @@ mod tests {
             curve_x: vec![],
             curve_y: vec![],
             steps: 0,
+            members: vec![],
         }
     }
 

@@ -13,6 +13,11 @@
 //! limit, s_up = s sqrt((m - 1) / chi^2_{m-1}(0.05)) (x4.4 for 3 seeds, x2.0 for 6, x1.5 for 16):
 //! with few seeds the model claims less, not more. (With the plain sample sd, two coarse MTCT
 //! control studies on other seeds had a baseline reduced chi^2 of 1.9 and 7.4.)
+//!
+//! A diagnosis has more members of the *baseline* than the ensemble: the control specimens of
+//! its null (`null.rs`) are the baseline on J further packing seeds. [`pooled_sd`] estimates the
+//! spread from all m + J members (m + J - 1 degrees of freedom, so the upper limit is x1.6 for
+//! 3 + 8 members instead of x4.4), which the diagnosis holds fixed for every candidate.
 
 use super::compare::{self, Simulate};
 use super::measurement::{MeasuredKind, Measurement};
@@ -138,6 +143,9 @@ pub struct ModelStats {
     pub curve_y: Vec<f64>,
     /// Largest step count of the members.
     pub steps: u64,
+    /// Each member's values on the measured points (`[seed][point]`; for pooling spreads).
+    #[serde(default, skip)]
+    pub members: Vec<Vec<f64>>,
 }
 
 /// Mean and spread of the members (`members[seed][row]`).
@@ -154,18 +162,8 @@ pub fn model_stats(m: &Measurement, members: &[Vec<RunResult>]) -> Result<ModelS
     let mean: Vec<f64> = (0..n)
         .map(|j| vals.iter().map(|v| v.0[j]).sum::<f64>() / k)
         .collect();
-    let raw: Vec<f64> = (0..n)
-        .map(|j| stats::sample_sd(&vals.iter().map(|v| v.0[j]).collect::<Vec<_>>()))
-        .collect();
-    let up = spread_factor(vals.len());
-    let sd = if m.kind == MeasuredKind::Curve {
-        smooth_rms(&raw, SD_WINDOW)
-    } else {
-        raw
-    }
-    .into_iter()
-    .map(|s| s * up)
-    .collect();
+    let member_values: Vec<Vec<f64>> = vals.iter().map(|v| v.0.clone()).collect();
+    let sd = spread(m, &member_values);
     let (cx, cy) = (vals[0].1.clone(), &vals[0].2);
     let curve_y = if m.kind == MeasuredKind::Curve {
         (0..cx.len())
@@ -191,7 +189,36 @@ pub fn model_stats(m: &Measurement, members: &[Vec<RunResult>]) -> Result<ModelS
         curve_x: cx,
         curve_y,
         steps,
+        members: member_values,
     })
+}
+
+/// The members' spread on the measured points (`values[member][point]`): per-point sample sd,
+/// smoothed along a curve, at its one-sided 95 % upper confidence limit for the member count.
+pub fn spread(m: &Measurement, values: &[Vec<f64>]) -> Vec<f64> {
+    let n = m.y.len();
+    let raw: Vec<f64> = (0..n)
+        .map(|j| stats::sample_sd(&values.iter().map(|v| v[j]).collect::<Vec<_>>()))
+        .collect();
+    let up = spread_factor(values.len());
+    let sd = if m.kind == MeasuredKind::Curve {
+        smooth_rms(&raw, SD_WINDOW)
+    } else {
+        raw
+    };
+    sd.into_iter().map(|s| s * up).collect()
+}
+
+/// The spread of the baseline pooled over several sets of its members (the model ensemble and
+/// the diagnosis's control specimens, each a set of packing seeds): the sample sd of all members
+/// around their common mean, at the upper confidence limit of their total count. All sets must
+/// be of the same physics; their means differ only by the packing.
+pub fn pooled_sd(m: &Measurement, sets: &[&ModelStats]) -> Vec<f64> {
+    let all: Vec<Vec<f64>> = sets
+        .iter()
+        .flat_map(|s| s.members.iter().cloned())
+        .collect();
+    spread(m, &all)
 }
 
 fn curve_at(m: &Measurement, r: &RunResult, x: f64) -> f64 {
@@ -252,5 +279,45 @@ mod tests {
             spread_factor(3)
         );
         assert_eq!(spread_factor(1), 1.0);
+    }
+
+    #[test]
+    fn pooled_spread_uses_every_member_at_their_confidence_limit() {
+        use crate::analysis::measurement::{normalise_conditions, Columns};
+        let c = normalise_conditions(&serde_json::json!({"test": "mtct", "n50": 20})).unwrap();
+        let cols = Columns {
+            kind: MeasuredKind::Curve,
+            x_name: "displacement_mm".into(),
+            y_name: "force_n".into(),
+            x: vec![0.5, 1.0, 1.5],
+            y: vec![1.0, 2.0, 3.0],
+            sd: Some(vec![0.1; 3]),
+        };
+        let m = Measurement::new("m", c, cols, None).unwrap();
+        let st = |vals: &[f64]| ModelStats {
+            mean: vec![0.0; 3],
+            sd: vec![0.0; 3],
+            curve_x: vec![],
+            curve_y: vec![],
+            steps: 0,
+            members: vals.iter().map(|&v| vec![v; 3]).collect(),
+        };
+        // members 0..10 (3 in the ensemble, 8 controls): sample variance 110 / 10 = 11;
+        // chi^2_10(0.05) = 3.9403: the upper limit is x sqrt(10 / 3.9403) = x1.593
+        let (ens, ctl) = (
+            st(&[0.0, 1.0, 2.0]),
+            st(&[3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]),
+        );
+        let sd = pooled_sd(&m, &[&ens, &ctl]);
+        let want = 11f64.sqrt() * (10.0 / 3.9403f64).sqrt();
+        assert!(
+            sd.iter().all(|s| (s - want).abs() < 1e-3 * want),
+            "{sd:?} {want}"
+        );
+        assert!(
+            (spread_factor(11) - 1.593).abs() < 0.002,
+            "{}",
+            spread_factor(11)
+        );
     }
 }

@@ -7,6 +7,11 @@
 //! An input is applied by overriding the measurement's condition (a spec field such as
 //! `interlayer_mm`, or a nested one such as `pvb.emod_mpa`) and re-validating the plan, so every
 //! value goes through the same checks as a user's spec.
+//!
+//! Each input belongs to some specimens: the laminate's dimensions and its interface to the
+//! laminated tests (TCT, MTCT), the PVB modulus to every test of that material. A PVB-only
+//! uniaxial tension (UT) film is a separate sample of the sheet, not laminated, cut on its own,
+//! so a wrong interlayer, width or glass thickness of the laminates leaves it as it is.
 
 use super::measurement::Measurement;
 use crate::input::Plan;
@@ -23,7 +28,11 @@ pub struct InputInfo {
     pub lo_factor: f64,
     pub hi_factor: f64,
     pub source: &'static str,
+    /// The tests whose specimens have this input (`TestKind::as_str`).
+    pub tests: &'static [&'static str],
 }
+
+const LAMINATES: &[&str] = &["tct", "mtct"];
 
 /// The registry of uncertain inputs.
 pub const INPUTS: &[InputInfo] = &[
@@ -34,6 +43,7 @@ pub const INPUTS: &[InputInfo] = &[
         lo_factor: 0.8,
         hi_factor: 1.05,
         source: "lamination squeezes the interlayer: the paper's TCT specimens, nominal 1.52 mm, measured about 1.34 mm (-12 %) (Wang et al. 2022)",
+        tests: LAMINATES,
     },
     InputInfo {
         name: "glass_mm",
@@ -42,6 +52,7 @@ pub const INPUTS: &[InputInfo] = &[
         lo_factor: 0.95,
         hi_factor: 1.05,
         source: "float glass thickness tolerance +-0.2 mm for 4-6 mm sheets (EN 572-2)",
+        tests: LAMINATES,
     },
     InputInfo {
         name: "width_mm",
@@ -50,6 +61,7 @@ pub const INPUTS: &[InputInfo] = &[
         lo_factor: 0.97,
         hi_factor: 1.03,
         source: "cutting tolerance about +-1 mm on a 40 mm wide specimen (our estimate)",
+        tests: LAMINATES,
     },
     InputInfo {
         name: "pvb.emod_mpa",
@@ -58,6 +70,7 @@ pub const INPUTS: &[InputInfo] = &[
         lo_factor: 0.6,
         hi_factor: 1.5,
         source: "PVB products and batches differ in stiffness by tens of percent at room temperature (Hooper, Blackman & Dear 2012); our range",
+        tests: &["ut", "tct", "mtct"],
     },
     InputInfo {
         name: "interface.kn_n_mm3",
@@ -66,6 +79,7 @@ pub const INPUTS: &[InputInfo] = &[
         lo_factor: 0.5,
         hi_factor: 2.0,
         source: "calibrated, not measured (the paper's Table 2); a factor of 2 either way (our estimate)",
+        tests: LAMINATES,
     },
 ];
 
@@ -87,11 +101,15 @@ pub fn nominal(info: &InputInfo, plan: &Plan) -> f64 {
 }
 
 /// The measurement with the input set to `factor` times its nominal value (the conditions get the
-/// field; nested fields merge into their object).
+/// field; nested fields merge into their object); a measurement whose test does not have the
+/// input comes back unchanged.
 pub fn apply(info: &InputInfo, m: &Measurement, factor: f64) -> Result<Measurement, String> {
     let base = m
         .plan(&[], 0)
         .map_err(|e| format!("measurement `{}`: {}: {}", m.name, e.field, e.message))?;
+    if !info.tests.contains(&base.test.as_str()) {
+        return Ok(m.clone());
+    }
     let value = nominal(info, &base) * factor;
     let mut out = m.clone();
     match info.name.split_once('.') {
@@ -141,5 +159,21 @@ mod tests {
         }
         // the nominal MTCT interlayer is the paper's 0.76 mm
         assert!((nominal(&INPUTS[0], &p0) - 0.76).abs() < 1e-12);
+        // a UT film is not laminated: only the PVB modulus reaches it
+        let c = normalise_conditions(&json!({"test": "ut"})).unwrap();
+        let cols = Columns {
+            kind: MeasuredKind::Curve,
+            x_name: "displacement_mm".into(),
+            y_name: "force_n".into(),
+            x: vec![0.5, 1.0, 1.5],
+            y: vec![1.0, 2.0, 3.0],
+            sd: Some(vec![0.1; 3]),
+        };
+        let ut = Measurement::new("ut", c, cols, None).unwrap();
+        for info in INPUTS {
+            let a = apply(info, &ut, 0.9).unwrap();
+            assert_eq!(a == ut, info.name != "pvb.emod_mpa", "{}", info.name);
+            assert!(a.plan(&[], 0).is_ok(), "{}", info.name);
+        }
     }
 }
