@@ -141,6 +141,14 @@ fn measurement(cond: &Value, truth: &Value, seed: u64) -> Measurement {
     for (k, v) in truth.as_object().unwrap() {
         spec[k] = v.clone();
     }
+    if let Some(f) = truth["unequal_fragments"].as_f64() {
+        // the specimen's own crack pattern: N50 follows from it
+        let n50 = spec["n50"].as_f64().unwrap();
+        spec["crack_positions_mm"] = json!(unequal_cracks(n50, f));
+        let o = spec.as_object_mut().unwrap();
+        o.remove("n50");
+        o.remove("unequal_fragments");
+    }
     spec["seed"] = json!(seed);
     spec["snapshots"] = json!(0);
     let r = simulate(&parse_spec(&spec).unwrap()).unwrap();
@@ -172,6 +180,38 @@ fn measurement(cond: &Value, truth: &Value, seed: u64) -> Measurement {
     };
     let c = normalise_conditions(cond).unwrap();
     Measurement::new(&name, c, cols, None).unwrap()
+}
+
+/// MTCT specimen length, mm (the spec default).
+const MTCT_LENGTH_MM: f64 = 125.0;
+
+/// Top-sheet cracks of an unequal fragment pattern with the same fragment count and mean
+/// spacing as the equal layout of `n50` (fragment length l = 50 / sqrt(N50), cracks at
+/// L/2 + k l inside the specimen): neighbouring fragments alternately (1 - f) l and (1 + f) l
+/// long, centred as the equal ones (with an even number of spacings the mean spacing, hence the
+/// N50 the engine derives, is the stated one).
+fn unequal_cracks(n50: f64, f: f64) -> Vec<f64> {
+    let l = 50.0 / n50.sqrt();
+    let kmax = (MTCT_LENGTH_MM / l).ceil() as i64;
+    let n = (-kmax..=kmax)
+        .map(|k| 0.5 * MTCT_LENGTH_MM + k as f64 * l)
+        .filter(|&x| x > 2.0 && x < MTCT_LENGTH_MM - 2.0)
+        .count();
+    let gaps: Vec<f64> = (0..n - 1)
+        .map(|k| {
+            if k % 2 == 0 {
+                (1.0 - f) * l
+            } else {
+                (1.0 + f) * l
+            }
+        })
+        .collect();
+    let span: f64 = gaps.iter().sum();
+    let mut x = vec![0.5 * (MTCT_LENGTH_MM - span)];
+    for g in gaps {
+        x.push(x.last().unwrap() + g);
+    }
+    x
 }
 
 /// The MTCT curves at N50 10 and 40, specimens on seeds seed0, seed0 + 1.
@@ -401,6 +441,37 @@ fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
     }
 }
 
+/// Outside both registries: unequal fragments (alternately 0.6 and 1.4 of the mean length) with
+/// the stated N50's fragment count and mean spacing, as real fracture patterns have; the model's
+/// fragments are equal. It must not be reported as explained.
+fn case_unequal(check: &mut impl FnMut(bool, String)) {
+    let d = run_case(
+        "unequal fragments 0.6/1.4 (outside both registries)",
+        &json!({"unequal_fragments": 0.4}),
+        1091,
+    );
+    check(
+        d.verdict_kind != VerdictKind::Explains && d.verdict_kind != VerdictKind::NoEffectNeeded,
+        format!("unequal fragments: {}", d.verdict),
+    );
+}
+
+#[test]
+fn unequal_cracks_keep_the_count_and_mean_spacing() {
+    for n50 in N50S {
+        let l = 50.0 / f64::sqrt(n50);
+        let x = unequal_cracks(n50, 0.4);
+        let gaps: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+        let mean = (x[x.len() - 1] - x[0]) / (x.len() - 1) as f64;
+        assert!(
+            (mean - l).abs() < 1e-9 * l,
+            "N50 {n50}: mean spacing {mean} for {l}"
+        );
+        assert!((gaps[0] - 0.6 * l).abs() < 1e-9 && (gaps[1] - 1.4 * l).abs() < 1e-9);
+        assert!(x[0] > 2.0 && x[x.len() - 1] < MTCT_LENGTH_MM - 2.0);
+    }
+}
+
 /// Outside both registries: offset cracks where the conditions say aligned.
 fn case_offset(check: &mut impl FnMut(bool, String)) {
     let d = run_case(
@@ -430,6 +501,7 @@ fn validation_loop_harder_cases() {
     case_confusable(&mut check);
     case_wrong_input(&mut check);
     case_offset(&mut check);
+    case_unequal(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
     assert!(fails.is_empty(), "{}", fails.join("\n"));
 }
