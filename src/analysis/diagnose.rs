@@ -5,9 +5,12 @@
 //! them apart (`discriminate.rs`).
 //!
 //! Predictions are ensembles over packing seeds (`ensemble.rs`). chi^2(theta) = sum (r_i / s_i)^2
-//! with s_i^2 = sd_meas,i^2 + sd_model,i^2, the model spread taken from the *baseline* ensemble and
-//! held fixed for every candidate, so all chi^2 are on the same weights (a candidate cannot win by
-//! scattering more). Each measurement's n_eff comes from the lag-1 autocorrelation of the
+//! with s_i^2 = sd_meas,i^2 + sd_model,i^2, the model spread taken from the *baseline* and held
+//! fixed for every candidate, so all chi^2 are on the same weights (a candidate cannot win by
+//! scattering more). The spread is pooled over the baseline ensemble's members and the null's
+//! control runs (the baseline on J more seeds, `ensemble::pooled_sd`): 3 + J members estimate it
+//! on 2 + J degrees of freedom, so its 95 % upper limit is x1.6 for J = 8 instead of x4.4 for the
+//! 3 ensemble members alone, which buried an 18 % thinner interlayer. Each measurement's n_eff comes from the lag-1 autocorrelation of the
 //! candidate's normalised residuals (`stats.rs`).
 //!
 //! Test of one candidate with k fitted parameters: two tests, both must pass (the reported p is
@@ -36,20 +39,27 @@
 //! Parameter intervals: profile likelihood (`intervals.rs`).
 //!
 //! Search (direct, no gradients: results are noisy in the parameters): stage 1 screens every
-//! candidate on a grid of `grid_points` values of its first parameter (log-spaced when the window
-//! spans two decades) with `screen_seeds` seeds (multi-fidelity: fewer seeds, same resolution);
-//! stage 2 refines the `refine_top` best effects and the `refine_top` best inputs that beat the
-//! baseline at screening: the grid again with the full ensemble (this is the profile for the
-//! interval), then golden-section search in the bracket around the best grid point
+//! candidate on `grid_points` values of its first parameter, crowded geometrically towards the
+//! value where the candidate is off (`bounds.rs`: no debond, full adhesion, the calibration at
+//! the test temperature; an input's nominal value), so a small true shift has a grid point near
+//! it (an even grid, log-spaced over two decades, where no such value is in the window), with
+//! `screen_seeds` seeds at coarse resolution (multi-fidelity): a trial's prediction is the full
+//! baseline plus the change the trial makes to the screening baseline. Stage 2 refines the
+//! `refine_top` best effects and the `refine_top` best inputs that beat the baseline at
+//! screening: the full ensemble at the screening best and its neighbours (walking on while the
+//! best is at an edge; with the neutral value, the baseline itself, these are the profile for the
+//! interval), then golden-section search in the bracket around the best point
 //! (`refine_iterations` evaluations per parameter; several parameters by coordinate descent).
-//! Screening can miss a candidate whose gain at one seed is hidden by that seed's scatter; such a
-//! candidate is reported as "screened out", never as tested.
+//! Screening can miss a candidate whose change at one seed and coarse resolution does not move
+//! the prediction towards the data; such a candidate is reported as "screened out", never as
+//! tested.
 //!
 //! Bounded cost: default windows are physically plausible (`bounds.rs`). Every candidate trial is
-//! first probed: the same plan loaded to a thousandth of the displacement gives the stable time
-//! step dt, hence the steps of the full run, displacement / (speed dt). A trial over the step
-//! budget (`step_budget_factor` x the baseline's steps, default 4) is not run and is reported as
-//! outside the practical range.
+//! first probed: the same plan of the first measurement loaded to a thousandth of the
+//! displacement gives the stable time step dt, hence the steps of the full run,
+//! displacement / (speed dt). A trial over the step budget (`step_budget_factor` x the
+//! baseline's steps on that measurement, default 4) is not run and is reported as outside the
+//! practical range.
 
 use super::bounds;
 use super::compare::{self, Comparison, Simulate};
@@ -70,6 +80,9 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+/// Screening grid points per fitted parameter unless the request says otherwise (crowded
+/// towards the neutral value, so four reach from 1/8 of the window to its end).
+pub const DEFAULT_GRID_POINTS: usize = 4;
 /// Family-wise false-alarm level of the candidate tests (before Bonferroni).
 pub const FALSE_ALARM: f64 = 0.05;
 /// Default step budget of a candidate run, as a multiple of the baseline run's steps.
@@ -89,7 +102,7 @@ pub struct DiagnoseOptions {
     pub bounds: BTreeMap<String, BTreeMap<String, [f64; 2]>>,
     /// Uncertain inputs to try (default: all of `inputs.rs`; [] for none).
     pub inputs: Option<Vec<String>>,
-    /// Grid values per fitted parameter (default 5, at least 3).
+    /// Screening grid values per fitted parameter (default 4, at least 3).
     pub grid_points: Option<usize>,
     /// Golden-section evaluations per parameter in stage 2 (default 5).
     pub refine_iterations: Option<usize>,
@@ -329,7 +342,8 @@ pub struct CandidateResult {
     pub refined: bool,
     /// False when every trial gave the same misfit: the measurements do not see this effect.
     pub sensitive: bool,
-    /// Best chi^2 at screening (fewer seeds).
+    /// Best chi^2 at screening (the trial's change at the screening seeds and coarse resolution
+    /// added to the full baseline).
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     pub screened_chi2: f64,
@@ -382,6 +396,7 @@ pub struct Diagnosis {
     #[serde(default = "nan")]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     pub spread_factor: f64,
+    /// Step budget of a candidate run of the first measurement (the one trials are probed on).
     #[serde(default)]
     pub step_budget: u64,
     /// Effects, ranked.
@@ -599,8 +614,11 @@ impl Evaluator<'_> {
             .collect()
     }
 
-    /// Probe each prepared trial (one run per measurement) and move the ones whose full run
-    /// would exceed `budget` steps, or whose probe fails, to `failed`.
+    /// Probe each prepared trial (one run: the first measurement's first row at the first seed;
+    /// the stable time step is a property of the materials, so one measurement tells the ratio
+    /// to the baseline for all) and move the ones whose full run would exceed `budget` steps (the
+    /// factor times the baseline's steps on the first measurement), or whose probe fails, to
+    /// `failed`.
     fn drop_over_budget(
         &self,
         prepared: Vec<Prepared>,
@@ -613,7 +631,7 @@ impl Evaluator<'_> {
             .flat_map(|(pi, (_, _, ps))| {
                 ps.iter()
                     .enumerate()
-                    .filter(|(_, p)| p.1 == 0 && p.2 == 0)
+                    .filter(|(_, p)| p.0 == 0 && p.1 == 0 && p.2 == 0)
                     .map(move |(j, _)| (pi, j))
             })
             .collect();
@@ -1398,7 +1416,7 @@ pub fn diagnose(
         return Err("no measurements to diagnose against".into());
     }
     opts.validate(model).map_err(|(f, m)| format!("{f}: {m}"))?;
-    let grid_n = opts.grid_points.unwrap_or(5);
+    let grid_n = opts.grid_points.unwrap_or(DEFAULT_GRID_POINTS);
     let iters = opts.refine_iterations.unwrap_or(5).clamp(2, 60);
     let top = opts.refine_top.unwrap_or(3);
     let nseeds = opts.seeds.unwrap_or(ensemble::DEFAULT_SEEDS);
@@ -1439,10 +1457,11 @@ pub fn diagnose(
         .remove(0)
         .map_err(|e| format!("baseline model: {e}"))?;
     let ctl_stats = control_runs(&ev, &base_trial, ms, &null_seeds)?;
-    let weights = pooled_weights(ms, &base_stats, &ctl_stats);
+    let weights = pooled_weights(ms, &base_stats, &ctl_stats, None);
     let spread_members = nseeds + ctl_stats.len();
     let base_cmp = compare::evaluate_stats(model, ms, None, &base_stats, Some(&weights))?;
-    let base_steps = base_stats.iter().map(|s| s.steps).max().unwrap_or(0);
+    // the budget of a run of the first measurement, the one every trial is probed on
+    let base_steps = base_stats[0].steps;
     let factor = opts.step_budget_factor.unwrap_or(STEP_BUDGET_FACTOR);
     let budget = ((base_steps.max(1) as f64) * factor).ceil() as u64;
     ev.budget = Some(budget);
@@ -1453,7 +1472,7 @@ pub fn diagnose(
     };
     let ne0 = base_cmp.n_eff;
     let base_gof_p = 1.0 - stats::chi2_cdf(base.chi2 * ne0 / base.n, ne0.max(1.0));
-    let ctl = controls(ms, &null_seeds, &ctl_stats, &base_stats, &weights);
+    let ctl = controls(ms, &null_seeds, &ctl_stats, &base_stats);
     // stage 1: screening (coarse resolution, the screening seeds)
     let sc = Screen {
         model,
@@ -1577,6 +1596,9 @@ pub fn diagnose(
 struct Control {
     /// Values per measurement on the measured points.
     y: Vec<Vec<f64>>,
+    /// The model spread per measurement pooled without this control (leave-one-out): a control
+    /// is scored as the data are, with a spread it did not help estimate.
+    w: Vec<Vec<f64>>,
     chi2_0: f64,
 }
 
@@ -1605,17 +1627,24 @@ fn control_runs(
 }
 
 /// The model spread per measurement, pooled over the ensemble's members and the controls (all
-/// the baseline, `ensemble::pooled_sd`): the fixed weights of the diagnosis.
+/// the baseline, `ensemble::pooled_sd`): the fixed weights of the diagnosis; without control
+/// `skip` for that control's own score.
 fn pooled_weights(
     ms: &[Measurement],
     base: &[ModelStats],
     ctl: &[Vec<ModelStats>],
+    skip: Option<usize>,
 ) -> Vec<Vec<f64>> {
     ms.iter()
         .enumerate()
         .map(|(i, m)| {
             let sets: Vec<&ModelStats> = std::iter::once(&base[i])
-                .chain(ctl.iter().map(|c| &c[i]))
+                .chain(
+                    ctl.iter()
+                        .enumerate()
+                        .filter(|(j, _)| Some(*j) != skip)
+                        .map(|(_, c)| &c[i]),
+                )
                 .collect();
             ensemble::pooled_sd(m, &sets)
         })
@@ -1623,25 +1652,26 @@ fn pooled_weights(
 }
 
 /// The control pseudo-measurements: each control run plus noise of the measurement's
-/// uncertainty (`null.rs`), with its chi^2 against the baseline.
+/// uncertainty (`null.rs`), with its chi^2 against the baseline on the spread pooled without it.
 fn controls(
     ms: &[Measurement],
     seeds: &[u64],
     ctl: &[Vec<ModelStats>],
     base_stats: &[ModelStats],
-    weights: &[Vec<f64>],
 ) -> Vec<Control> {
     ctl.iter()
         .zip(seeds)
-        .map(|(st, &seed)| {
+        .enumerate()
+        .map(|(j, (st, &seed))| {
             let mut rng = null::Normal::new(seed.wrapping_mul(0x2545_F491_4F6C_DD1D));
             let y: Vec<Vec<f64>> = ms
                 .iter()
                 .zip(st)
                 .map(|(m, s)| null::with_noise(&s.mean, &m.sd, &mut rng))
                 .collect();
-            let chi2_0 = control_chi2(&y, ms, base_stats, weights);
-            Control { y, chi2_0 }
+            let w = pooled_weights(ms, base_stats, ctl, Some(j));
+            let chi2_0 = control_chi2(&y, ms, base_stats, &w);
+            Control { y, w, chi2_0 }
         })
         .collect()
 }
@@ -1677,8 +1707,8 @@ fn coarse(ms: &[Measurement]) -> Vec<Measurement> {
 /// seeds, same resolution), mu_0 + (mu_t,s - mu_0,s): the screening seeds' packing and the
 /// resolution largely cancel in the change, and the chi^2 is on the diagnosis's weights, so a
 /// candidate beats the baseline at screening when its change moves the full baseline towards
-/// the data. Trials over the step budget (the factor times the screening baseline's steps) are
-/// not run.
+/// the data. Trials over the step budget (the factor times the screening baseline's steps on
+/// the first measurement) are not run.
 fn screening(cands: &mut [Cand], ev: &Evaluator, sc: &Screen) -> Result<(), String> {
     let cms = coarse(sc.ms);
     let base_trial = Trial {
@@ -1689,8 +1719,7 @@ fn screening(cands: &mut [Cand], ev: &Evaluator, sc: &Screen) -> Result<(), Stri
         .stats(std::slice::from_ref(&base_trial), &cms, sc.seeds, None)
         .remove(0)
         .map_err(|e| format!("baseline model (screening): {e}"))?;
-    let steps = sbase.iter().map(|s| s.steps).max().unwrap_or(0);
-    let budget = ((steps.max(1) as f64) * sc.factor).ceil() as u64;
+    let budget = ((sbase[0].steps.max(1) as f64) * sc.factor).ceil() as u64;
     let mut trials = vec![];
     let mut owners = vec![];
     for (ci, c) in cands.iter().enumerate() {
@@ -1744,19 +1773,18 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
         .into_iter()
         .filter_map(Result::ok)
         .collect();
-    // per measurement: inverse combined variances
-    let w: Vec<Vec<f64>> =
+    // inverse combined variances on a control's own (leave-one-out) spread, flattened
+    let inverse = |weights: &[Vec<f64>]| -> Vec<f64> {
         r.ms.iter()
-            .zip(r.weights)
-            .map(|(m, wm)| {
+            .zip(weights)
+            .flat_map(|(m, wm)| {
                 m.sd.iter()
                     .zip(wm)
                     .map(|(u, s)| 1.0 / (u * u + s * s).max(1e-300))
-                    .collect()
+                    .collect::<Vec<_>>()
             })
-            .collect();
-    let flat = |v: &[Vec<f64>]| v.concat();
-    let wf = flat(&w);
+            .collect()
+    };
     let mu0: Vec<Vec<f64>> = base.iter().map(|s| s.mean.clone()).collect();
     let dirs: Vec<Vec<f64>> = st
         .iter()
@@ -1781,13 +1809,14 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
                     .zip(&mu0)
                     .flat_map(|(y, m0)| y.iter().zip(m0).map(|(a, b)| a - b).collect::<Vec<_>>())
                     .collect();
+            let wf = inverse(&k.w);
             let along = dirs
                 .iter()
                 .map(|g| null::projected_gain(&resid, g, &wf))
                 .fold(0.0, f64::max);
             let trial_min = st
                 .iter()
-                .map(|s| control_chi2(&k.y, r.ms, s, r.weights))
+                .map(|s| control_chi2(&k.y, r.ms, s, &k.w))
                 .fold(f64::INFINITY, f64::min);
             along.max(k.chi2_0 - trial_min).min(k.chi2_0)
         })

@@ -11,8 +11,11 @@
 //!   so the threshold is multiplied by max(1, s^2).
 //!
 //! The profile is the lowest chi^2 among trials at each parameter value (for several fitted
-//! parameters, the minimum over the others), linearly interpolated between trials; the interval
-//! ends where it crosses chi^2_min + threshold. If it reaches a bound without crossing, that end is
+//! parameters, the minimum over the others); the interval ends where it crosses
+//! chi^2_min + threshold, interpolated between the neighbouring trials linearly in
+//! sqrt(chi^2 - chi^2_min), which is linear in the parameter near a quadratic minimum (linear
+//! interpolation of chi^2 itself between trials far apart cuts the parabola's chord and gives an
+//! interval too narrow by up to sqrt(rise / threshold)). If it reaches a bound without crossing, that end is
 //! the bound (`open_lo` / `open_hi`); "not identifiable" when both ends are open (the data cannot
 //! bound it) or the profile never rises above the threshold (a flat response).
 
@@ -74,7 +77,11 @@ pub fn profile_interval(
         .enumerate()
         .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))?;
     let lim = cmin + delta;
-    let cross = |a: (f64, f64), b: (f64, f64)| a.0 + (b.0 - a.0) * (lim - a.1) / (b.1 - a.1);
+    // a inside (chi^2 <= lim), b outside; in sqrt(chi^2 - chi^2_min)
+    let root = |c: f64| (c - cmin).max(0.0).sqrt();
+    let cross = |a: (f64, f64), b: (f64, f64)| {
+        a.0 + (b.0 - a.0) * (delta.sqrt() - root(a.1)) / (root(b.1) - root(a.1)).max(1e-300)
+    };
     let mut lo = None;
     for k in (0..kmin).rev() {
         if pts[k].1 > lim {
@@ -119,6 +126,17 @@ mod tests {
         let iv = profile_interval(&trials, 0, (0.0, 4.0), Q95).unwrap();
         let h = 0.5 * Q95.sqrt();
         assert!((iv.lo - (2.0 - h)).abs() < 1e-3 && (iv.hi - (2.0 + h)).abs() < 1e-3);
+        // three trials far apart on the same parabola: the interval is still exact (a linear
+        // interpolation of chi^2 from 2 to 4 would end at 2 + 2 x 3.84 / 16 = 2.48)
+        let sparse: Vec<(Vec<f64>, f64)> = [0.0, 2.0, 4.0]
+            .iter()
+            .map(|&x| (vec![x], 10.0 + ((x - 2.0) / 0.5).powi(2)))
+            .collect();
+        let iv = profile_interval(&sparse, 0, (0.0, 4.0), Q95).unwrap();
+        assert!(
+            (iv.lo - (2.0 - h)).abs() < 1e-9 && (iv.hi - (2.0 + h)).abs() < 1e-9,
+            "{iv:?}"
+        );
         assert!(iv.identifiable && !iv.open_lo && !iv.open_hi);
         // a flat response is not identifiable
         let flat: Vec<(Vec<f64>, f64)> = (0..10).map(|k| (vec![k as f64], 5.0)).collect();

@@ -5,7 +5,10 @@
 //! synthetic measurements come from specimens on other packing seeds (5001..) with a hidden
 //! `edge_debond` of 2 mm and 2 % noise, the uncertainty estimated from the scatter; the model uses
 //! seeds 1-3. Progress (runs done / estimated total, elapsed time) is printed throughout; the
-//! report gives the wall time, runs, probes, trials over the step budget and the verdict.
+//! report gives the wall time, runs, probes, trials over the step budget and the verdict, and
+//! the work the engine did: runs that missed the cache, their total simulated steps x particles
+//! (particle-steps: the engine's cost measure, about 46 M/s on both cores of an idle 2-core
+//! machine) and their set-up time, so the figure can be compared on any machine.
 //! `--quick`: coarse resolution to 4 mm (a CI-sized check of the same path).
 
 use clap::Args;
@@ -36,6 +39,23 @@ pub struct DiagnosisArgs {
     /// Write the diagnosis JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+}
+
+/// What the engine did for the diagnosis (runs that missed the cache).
+#[derive(Default)]
+struct Work {
+    runs: usize,
+    /// Sum of steps x particles.
+    particle_steps: f64,
+    setup_s: f64,
+}
+
+impl Work {
+    fn add(&mut self, r: &RunResult) {
+        self.runs += 1;
+        self.particle_steps += r.diagnostics.steps as f64 * r.diagnostics.particles as f64;
+        self.setup_s += r.diagnostics.setup_time_s;
+    }
 }
 
 /// A seeded standard normal (splitmix64 + Box-Muller).
@@ -113,12 +133,14 @@ pub fn diagnosis_cmd(a: &DiagnosisArgs) -> Result<(), String> {
     let t_meas = t0.elapsed().as_secs_f64();
     eprintln!("measurements: 3 MTCT curves ({res}, to {disp} mm) in {t_meas:.0} s");
     let cache: Mutex<HashMap<String, RunResult>> = Mutex::new(HashMap::new());
+    let work = Mutex::new(Work::default());
     let sim = |p: &Plan| -> Result<RunResult, String> {
         let key = p.canonical_json();
         if let Some(r) = cache.lock().unwrap().get(&key) {
             return Ok(r.clone());
         }
         let r = fraglam::engine::run(p, &mut Silent).map_err(|e| e.to_string())?;
+        work.lock().unwrap().add(&r);
         cache.lock().unwrap().insert(key, r.clone());
         Ok(r)
     };
@@ -149,9 +171,18 @@ pub fn diagnosis_cmd(a: &DiagnosisArgs) -> Result<(), String> {
         d.step_budget,
         super::machine()
     );
+    let w = work.into_inner().unwrap();
+    println!(
+        "engine work: {} runs missed the cache, {:.3} G particle-steps (steps x particles summed over them), {:.0} s of set-up; at 46 M particle-steps/s (2 idle cores) {:.0} s of stepping",
+        w.runs,
+        w.particle_steps / 1e9,
+        w.setup_s,
+        w.particle_steps / 46e6
+    );
     println!("verdict ({:?}): {}", d.verdict_kind, d.verdict);
     if let Some(p) = &a.json {
-        let v = json!({"wall_s": wall, "measurements_s": t_meas, "resolution": res, "displacement_mm": disp,
+        let v = json!({"wall_s": wall, "measurements_s": t_meas, "engine_runs": w.runs,
+            "particle_steps": w.particle_steps, "setup_s": w.setup_s, "resolution": res, "displacement_mm": disp,
             "seeds": a.seeds, "threads": a.threads, "machine": super::machine(), "diagnosis": d});
         std::fs::write(
             p,
