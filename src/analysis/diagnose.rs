@@ -460,44 +460,31 @@ impl Axis {
             .map(|k| self.value_at(a + (b - a) * k as f64 / (n - 1) as f64))
             .collect()
     }
-    /// The screening grid: without a neutral value the even grid of [`Axis::grid`]; with one,
-    /// points spaced geometrically from it towards each end of the window (offsets
-    /// side x [`NEAR_NEUTRAL`]^(k / (p - 1)), k = 0..p, p per side: all `n` on one side, n / 2
-    /// rounded up on each of two), so a small true shift has a point near it. The neutral value
-    /// itself is the baseline and not in the list. Sorted.
+    /// The screening grid: the even grid of [`Axis::grid`] and, with a neutral value inside the
+    /// window, a point [`NEAR_NEUTRAL`] of the way from it towards each end (the neutral value
+    /// itself is the baseline and not in the list), so a small true shift has a point near it
+    /// while the even grid keeps the large ones. Sorted.
     fn screen_grid(self, n: usize, neutral: Option<f64>) -> Vec<f64> {
-        let Some(z) = neutral else {
-            return self.grid(n);
-        };
+        let mut out = self.grid(n);
         let tol = 1e-9 * (self.hi - self.lo);
-        let sides: Vec<(f64, f64)> = [(-1.0, z - self.lo), (1.0, self.hi - z)]
-            .into_iter()
-            .filter(|s| s.1 > tol)
-            .collect();
-        let per = if sides.len() == 2 { n.div_ceil(2) } else { n };
-        let mut out: Vec<f64> = sides
-            .iter()
-            .flat_map(|&(sign, len)| {
-                (0..per).map(move |k| {
-                    let f = if per > 1 {
-                        NEAR_NEUTRAL.powf(k as f64 / (per - 1) as f64)
-                    } else {
-                        NEAR_NEUTRAL.sqrt()
-                    };
-                    (z + sign * len * f).clamp(self.lo, self.hi)
-                })
-            })
-            .collect();
+        if let Some(z) = neutral {
+            for end in [self.lo, self.hi] {
+                if (end - z).abs() > tol {
+                    out.push(z + (end - z) * NEAR_NEUTRAL);
+                }
+            }
+            out.retain(|v| (v - z).abs() > tol);
+        }
         out.sort_by(f64::total_cmp);
         out.dedup_by(|a, b| (*a - *b).abs() <= tol);
         out
     }
 }
 
-/// Smallest screening offset from a neutral value, as a fraction of the window's side: three
-/// octaves. With 4 points on a side neighbours are a factor 2 apart, and for a response linear in
-/// the offset the better of the two points around a true offset removes at least 8/9 of its misfit
-/// (the worst case is a true offset 1.5 x the smaller point); with 2 on a side (a factor 8) 40 %.
+/// Offset of the near-neutral screening points, as a fraction of the way from the neutral value
+/// to the window's end: 1/8, three octaves below the window (a 3 degC calibration shift in a
+/// 0-40 degC window around a 20 degC test has a point at 2.5 degC; the even grid's nearest was
+/// 6.7 degC, a 2.1 x stiffer PVB for a true 1.36 x).
 const NEAR_NEUTRAL: f64 = 0.125;
 
 /// What a candidate changes.
@@ -555,7 +542,20 @@ struct Evaluator<'a> {
     probes: AtomicUsize,
     total: AtomicUsize,
     budget: Option<u64>,
+    /// Per measurement: added to every scored trial's ensemble mean, the pooled baseline mean
+    /// minus the ensemble's (`level_shift`).
+    level: Vec<Vec<f64>>,
     progress: &'a (dyn Fn(usize, usize) + Sync),
+}
+
+/// Ensemble statistics with `shift` added to the means (none when `shift` is empty).
+fn shifted(mut st: Vec<ModelStats>, shift: &[Vec<f64>]) -> Vec<ModelStats> {
+    for (s, d) in st.iter_mut().zip(shift) {
+        for (m, d) in s.mean.iter_mut().zip(d) {
+            *m += d;
+        }
+    }
+    st
 }
 
 impl Evaluator<'_> {
@@ -727,7 +727,7 @@ impl Evaluator<'_> {
             .iter()
             .zip(st)
             .map(|(t, s)| {
-                let s = s?;
+                let s = shifted(s?, &self.level);
                 let am = t.apply(ms)?;
                 let c = compare::evaluate_stats(&t.effects, &am, None, &s, Some(weights))?;
                 Ok(Score {
@@ -1433,6 +1433,7 @@ pub fn diagnose(
         probes: AtomicUsize::new(0),
         total: AtomicUsize::new(0),
         budget: None,
+        level: vec![],
         progress,
     };
     let null_n = opts.null_seeds.unwrap_or(null::DEFAULT_NULL_SEEDS);
@@ -1459,7 +1460,9 @@ pub fn diagnose(
     let ctl_stats = control_runs(&ev, &base_trial, ms, &null_seeds)?;
     let weights = pooled_weights(ms, &base_stats, &ctl_stats, None);
     let spread_members = nseeds + ctl_stats.len();
-    let base_cmp = compare::evaluate_stats(model, ms, None, &base_stats, Some(&weights))?;
+    ev.level = level_shift(&base_stats, &ctl_stats, None);
+    let base_level = shifted(base_stats.clone(), &ev.level);
+    let base_cmp = compare::evaluate_stats(model, ms, None, &base_level, Some(&weights))?;
     // the budget of a run of the first measurement, the one every trial is probed on
     let base_steps = base_stats[0].steps;
     let factor = opts.step_budget_factor.unwrap_or(STEP_BUDGET_FACTOR);
@@ -1479,7 +1482,7 @@ pub fn diagnose(
         ms,
         seeds: &screen,
         weights: &weights,
-        base: &base_stats,
+        base: &base_level,
         grid_n,
         factor,
     };
@@ -1599,6 +1602,8 @@ struct Control {
     /// The model spread per measurement pooled without this control (leave-one-out): a control
     /// is scored as the data are, with a spread it did not help estimate.
     w: Vec<Vec<f64>>,
+    /// The level shift of the baseline pooled without this control (`level_shift`).
+    shift: Vec<Vec<f64>>,
     chi2_0: f64,
 }
 
@@ -1651,6 +1656,34 @@ fn pooled_weights(
         .collect()
 }
 
+/// Per measurement: the mean of the baseline pooled over the ensemble's members and the controls
+/// (without control `skip`) minus the ensemble's mean. A trial's prediction is its ensemble mean
+/// plus this shift: the trial's change at the ensemble seeds (where their packing cancels) on
+/// the level of all baseline members. Why: the mean of 3 seeds is itself off the population's
+/// mean by about s / sqrt(3), so specimens without an effect sat mostly on one side of it (a
+/// control's one-sided gain along a stiffening candidate was 24 on average where a softening
+/// one got 1.4, in the same study): false alarms on soft specimens, misses on stiff ones.
+fn level_shift(base: &[ModelStats], ctl: &[Vec<ModelStats>], skip: Option<usize>) -> Vec<Vec<f64>> {
+    base.iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let sets: Vec<&ModelStats> = std::iter::once(b)
+                .chain(
+                    ctl.iter()
+                        .enumerate()
+                        .filter(|(j, _)| Some(*j) != skip)
+                        .map(|(_, c)| &c[i]),
+                )
+                .collect();
+            ensemble::pooled_mean(&sets)
+                .iter()
+                .zip(&b.mean)
+                .map(|(p, m)| p - m)
+                .collect()
+        })
+        .collect()
+}
+
 /// The control pseudo-measurements: each control run plus noise of the measurement's
 /// uncertainty (`null.rs`), with its chi^2 against the baseline on the spread pooled without it.
 fn controls(
@@ -1670,8 +1703,14 @@ fn controls(
                 .map(|(m, s)| null::with_noise(&s.mean, &m.sd, &mut rng))
                 .collect();
             let w = pooled_weights(ms, base_stats, ctl, Some(j));
-            let chi2_0 = control_chi2(&y, ms, base_stats, &w);
-            Control { y, w, chi2_0 }
+            let shift = level_shift(base_stats, ctl, Some(j));
+            let chi2_0 = control_chi2(&y, ms, &shifted(base_stats.to_vec(), &shift), &w);
+            Control {
+                y,
+                w,
+                shift,
+                chi2_0,
+            }
         })
         .collect()
 }
@@ -1804,10 +1843,18 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
     let deltas: Vec<f64> = ctl
         .iter()
         .map(|k| {
+            // against the baseline on the level pooled without this control
             let resid: Vec<f64> =
                 k.y.iter()
                     .zip(&mu0)
-                    .flat_map(|(y, m0)| y.iter().zip(m0).map(|(a, b)| a - b).collect::<Vec<_>>())
+                    .zip(&k.shift)
+                    .flat_map(|((y, m0), d)| {
+                        y.iter()
+                            .zip(m0)
+                            .zip(d)
+                            .map(|((a, b), d)| a - b - d)
+                            .collect::<Vec<_>>()
+                    })
                     .collect();
             let wf = inverse(&k.w);
             let along = dirs
@@ -1816,7 +1863,7 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
                 .fold(0.0, f64::max);
             let trial_min = st
                 .iter()
-                .map(|s| control_chi2(&k.y, r.ms, s, &k.w))
+                .map(|s| control_chi2(&k.y, r.ms, &shifted(s.clone(), &k.shift), &k.w))
                 .fold(f64::INFINITY, f64::min);
             along.max(k.chi2_0 - trial_min).min(k.chi2_0)
         })
@@ -2013,29 +2060,30 @@ mod tests {
     }
 
     #[test]
-    fn screening_grid_crowds_towards_the_neutral_value() {
-        // a temperature window 0-40 degC around a test at 20 degC: two points a side, the nearer
-        // at 1/8 of the side
+    fn screening_grid_has_points_near_the_neutral_value() {
+        // a temperature window 0-40 degC around a test at 20 degC: the even grid and 2.5 degC
+        // either side of the neutral value
         let t = Axis {
             lo: 0.0,
             hi: 40.0,
             log: false,
         };
-        assert_eq!(t.screen_grid(4, Some(20.0)), vec![0.0, 17.5, 22.5, 40.0]);
-        // one-sided (no debond at the lower bound): four points a factor 2 apart
+        let g = t.screen_grid(4, Some(20.0));
+        let want = [0.0, 40.0 / 3.0, 17.5, 22.5, 80.0 / 3.0, 40.0];
+        assert!(
+            g.len() == 6 && g.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
+            "{g:?}"
+        );
+        // one-sided (no debond at the lower bound): the neutral value itself is not a trial
         let d = Axis {
             lo: 0.0,
             hi: 8.0,
             log: false,
         };
-        assert_eq!(d.screen_grid(4, Some(0.0)), vec![1.0, 2.0, 4.0, 8.0]);
-        // five points on two sides: three each, sqrt(8) apart
-        let g = t.screen_grid(5, Some(20.0));
-        assert_eq!(g.len(), 6);
+        let g = d.screen_grid(4, Some(0.0));
         assert!(
-            (g[2] - 17.5).abs() < 1e-12 && (g[3] - 22.5).abs() < 1e-12,
+            g.len() == 4 && g[0] == 1.0 && (g[1] - 8.0 / 3.0).abs() < 1e-12,
             "{g:?}"
         );
-        assert!((g[1] - (20.0 - 20.0 / 8f64.sqrt())).abs() < 1e-9, "{g:?}");
     }
 }
