@@ -128,7 +128,7 @@ mod tests {
         assert!((iv.lo - (2.0 - h)).abs() < 1e-3 && (iv.hi - (2.0 + h)).abs() < 1e-3);
         // three trials far apart on the same parabola: the interval is still exact (a linear
         // interpolation of chi^2 from 2 to 4 would end at 2 + 2 x 3.84 / 16 = 2.48)
-        let sparse: Vec<(Vec<f64>, f64)> = [0.0, 2.0, 4.0]
+        let sparse: Vec<(Vec<f64>, f64)> = [0.0f64, 2.0, 4.0]
             .iter()
             .map(|&x| (vec![x], 10.0 + ((x - 2.0) / 0.5).powi(2)))
             .collect();
