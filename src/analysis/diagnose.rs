@@ -39,10 +39,10 @@
 //! Parameter intervals: profile likelihood (`intervals.rs`).
 //!
 //! Search (direct, no gradients: results are noisy in the parameters): stage 1 screens every
-//! candidate on `grid_points` values of its first parameter, crowded geometrically towards the
-//! value where the candidate is off (`bounds.rs`: no debond, full adhesion, the calibration at
-//! the test temperature; an input's nominal value), so a small true shift has a grid point near
-//! it (an even grid, log-spaced over two decades, where no such value is in the window), with
+//! candidate on an even grid of `grid_points` values of its first parameter (log-spaced over two
+//! decades) plus a point 1/8 of the way from the value where the candidate is off (`bounds.rs`:
+//! no debond, full adhesion, the calibration at the test temperature; an input's nominal value)
+//! towards each end of the window, so a small true shift has a grid point near it, with
 //! `screen_seeds` seeds at coarse resolution (multi-fidelity): a trial's prediction is the full
 //! baseline plus the change the trial makes to the screening baseline. Stage 2 refines the
 //! `refine_top` best effects and the `refine_top` best inputs that beat the baseline at
@@ -80,8 +80,8 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-/// Screening grid points per fitted parameter unless the request says otherwise (crowded
-/// towards the neutral value, so four reach from 1/8 of the window to its end).
+/// Even screening grid points per fitted parameter unless the request says otherwise (the
+/// near-neutral points come on top).
 pub const DEFAULT_GRID_POINTS: usize = 4;
 /// Family-wise false-alarm level of the candidate tests (before Bonferroni).
 pub const FALSE_ALARM: f64 = 0.05;
@@ -542,20 +542,7 @@ struct Evaluator<'a> {
     probes: AtomicUsize,
     total: AtomicUsize,
     budget: Option<u64>,
-    /// Per measurement: added to every scored trial's ensemble mean, the pooled baseline mean
-    /// minus the ensemble's (`level_shift`).
-    level: Vec<Vec<f64>>,
     progress: &'a (dyn Fn(usize, usize) + Sync),
-}
-
-/// Ensemble statistics with `shift` added to the means (none when `shift` is empty).
-fn shifted(mut st: Vec<ModelStats>, shift: &[Vec<f64>]) -> Vec<ModelStats> {
-    for (s, d) in st.iter_mut().zip(shift) {
-        for (m, d) in s.mean.iter_mut().zip(d) {
-            *m += d;
-        }
-    }
-    st
 }
 
 impl Evaluator<'_> {
@@ -727,7 +714,7 @@ impl Evaluator<'_> {
             .iter()
             .zip(st)
             .map(|(t, s)| {
-                let s = shifted(s?, &self.level);
+                let s = s?;
                 let am = t.apply(ms)?;
                 let c = compare::evaluate_stats(&t.effects, &am, None, &s, Some(weights))?;
                 Ok(Score {
@@ -1433,7 +1420,6 @@ pub fn diagnose(
         probes: AtomicUsize::new(0),
         total: AtomicUsize::new(0),
         budget: None,
-        level: vec![],
         progress,
     };
     let null_n = opts.null_seeds.unwrap_or(null::DEFAULT_NULL_SEEDS);
@@ -1460,9 +1446,7 @@ pub fn diagnose(
     let ctl_stats = control_runs(&ev, &base_trial, ms, &null_seeds)?;
     let weights = pooled_weights(ms, &base_stats, &ctl_stats, None);
     let spread_members = nseeds + ctl_stats.len();
-    ev.level = level_shift(&base_stats, &ctl_stats, None);
-    let base_level = shifted(base_stats.clone(), &ev.level);
-    let base_cmp = compare::evaluate_stats(model, ms, None, &base_level, Some(&weights))?;
+    let base_cmp = compare::evaluate_stats(model, ms, None, &base_stats, Some(&weights))?;
     // the budget of a run of the first measurement, the one every trial is probed on
     let base_steps = base_stats[0].steps;
     let factor = opts.step_budget_factor.unwrap_or(STEP_BUDGET_FACTOR);
@@ -1482,7 +1466,7 @@ pub fn diagnose(
         ms,
         seeds: &screen,
         weights: &weights,
-        base: &base_level,
+        base: &base_stats,
         grid_n,
         factor,
     };
@@ -1602,8 +1586,6 @@ struct Control {
     /// The model spread per measurement pooled without this control (leave-one-out): a control
     /// is scored as the data are, with a spread it did not help estimate.
     w: Vec<Vec<f64>>,
-    /// The level shift of the baseline pooled without this control (`level_shift`).
-    shift: Vec<Vec<f64>>,
     chi2_0: f64,
 }
 
@@ -1656,34 +1638,6 @@ fn pooled_weights(
         .collect()
 }
 
-/// Per measurement: the mean of the baseline pooled over the ensemble's members and the controls
-/// (without control `skip`) minus the ensemble's mean. A trial's prediction is its ensemble mean
-/// plus this shift: the trial's change at the ensemble seeds (where their packing cancels) on
-/// the level of all baseline members. Why: the mean of 3 seeds is itself off the population's
-/// mean by about s / sqrt(3), so specimens without an effect sat mostly on one side of it (a
-/// control's one-sided gain along a stiffening candidate was 24 on average where a softening
-/// one got 1.4, in the same study): false alarms on soft specimens, misses on stiff ones.
-fn level_shift(base: &[ModelStats], ctl: &[Vec<ModelStats>], skip: Option<usize>) -> Vec<Vec<f64>> {
-    base.iter()
-        .enumerate()
-        .map(|(i, b)| {
-            let sets: Vec<&ModelStats> = std::iter::once(b)
-                .chain(
-                    ctl.iter()
-                        .enumerate()
-                        .filter(|(j, _)| Some(*j) != skip)
-                        .map(|(_, c)| &c[i]),
-                )
-                .collect();
-            ensemble::pooled_mean(&sets)
-                .iter()
-                .zip(&b.mean)
-                .map(|(p, m)| p - m)
-                .collect()
-        })
-        .collect()
-}
-
 /// The control pseudo-measurements: each control run plus noise of the measurement's
 /// uncertainty (`null.rs`), with its chi^2 against the baseline on the spread pooled without it.
 fn controls(
@@ -1703,14 +1657,8 @@ fn controls(
                 .map(|(m, s)| null::with_noise(&s.mean, &m.sd, &mut rng))
                 .collect();
             let w = pooled_weights(ms, base_stats, ctl, Some(j));
-            let shift = level_shift(base_stats, ctl, Some(j));
-            let chi2_0 = control_chi2(&y, ms, &shifted(base_stats.to_vec(), &shift), &w);
-            Control {
-                y,
-                w,
-                shift,
-                chi2_0,
-            }
+            let chi2_0 = control_chi2(&y, ms, base_stats, &w);
+            Control { y, w, chi2_0 }
         })
         .collect()
 }
@@ -1843,18 +1791,10 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
     let deltas: Vec<f64> = ctl
         .iter()
         .map(|k| {
-            // against the baseline on the level pooled without this control
             let resid: Vec<f64> =
                 k.y.iter()
                     .zip(&mu0)
-                    .zip(&k.shift)
-                    .flat_map(|((y, m0), d)| {
-                        y.iter()
-                            .zip(m0)
-                            .zip(d)
-                            .map(|((a, b), d)| a - b - d)
-                            .collect::<Vec<_>>()
-                    })
+                    .flat_map(|(y, m0)| y.iter().zip(m0).map(|(a, b)| a - b).collect::<Vec<_>>())
                     .collect();
             let wf = inverse(&k.w);
             let along = dirs
@@ -1863,7 +1803,7 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
                 .fold(0.0, f64::max);
             let trial_min = st
                 .iter()
-                .map(|s| control_chi2(&k.y, r.ms, &shifted(s.clone(), &k.shift), &k.w))
+                .map(|s| control_chi2(&k.y, r.ms, s, &k.w))
                 .fold(f64::INFINITY, f64::min);
             along.max(k.chi2_0 - trial_min).min(k.chi2_0)
         })

@@ -209,16 +209,6 @@ pub fn spread(m: &Measurement, values: &[Vec<f64>]) -> Vec<f64> {
     sd.into_iter().map(|s| s * up).collect()
 }
 
-/// The mean of the baseline pooled over several sets of its members (as [`pooled_sd`]), on the
-/// measured points.
-pub fn pooled_mean(sets: &[&ModelStats]) -> Vec<f64> {
-    let all: Vec<&Vec<f64>> = sets.iter().flat_map(|s| s.members.iter()).collect();
-    let n = all.first().map_or(0, |v| v.len());
-    (0..n)
-        .map(|j| all.iter().map(|v| v[j]).sum::<f64>() / all.len() as f64)
-        .collect()
-}
-
 /// The spread of the baseline pooled over several sets of its members (the model ensemble and
 /// the diagnosis's control specimens, each a set of packing seeds): the sample sd of all members
 /// around their common mean, at the upper confidence limit of their total count. All sets must
@@ -319,7 +309,6 @@ mod tests {
             st(&[3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]),
         );
         let sd = pooled_sd(&m, &[&ens, &ctl]);
-        assert_eq!(pooled_mean(&[&ens, &ctl]), vec![5.0; 3]);
         let want = 11f64.sqrt() * (10.0 / 3.9403f64).sqrt();
         assert!(
             sd.iter().all(|s| (s - want).abs() < 1e-3 * want),
