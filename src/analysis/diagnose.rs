@@ -5,9 +5,12 @@
 //! them apart (`discriminate.rs`).
 //!
 //! Predictions are ensembles over packing seeds (`ensemble.rs`). chi^2(theta) = sum (r_i / s_i)^2
-//! with s_i^2 = sd_meas,i^2 + sd_model,i^2, the model spread taken from the *baseline* ensemble and
-//! held fixed for every candidate, so all chi^2 are on the same weights (a candidate cannot win by
-//! scattering more). Each measurement's n_eff comes from the lag-1 autocorrelation of the
+//! with s_i^2 = sd_meas,i^2 + sd_model,i^2, the model spread taken from the *baseline* and held
+//! fixed for every candidate, so all chi^2 are on the same weights (a candidate cannot win by
+//! scattering more). The spread is pooled over the baseline ensemble's members and the null's
+//! control runs (the baseline on J more seeds, `ensemble::pooled_sd`): 3 + J members estimate it
+//! on 2 + J degrees of freedom, so its 95 % upper limit is x1.6 for J = 8 instead of x4.4 for the
+//! 3 ensemble members alone, which buried an 18 % thinner interlayer. Each measurement's n_eff comes from the lag-1 autocorrelation of the
 //! candidate's normalised residuals (`stats.rs`).
 //!
 //! Test of one candidate with k fitted parameters: two tests, both must pass (the reported p is
@@ -36,20 +39,27 @@
 //! Parameter intervals: profile likelihood (`intervals.rs`).
 //!
 //! Search (direct, no gradients: results are noisy in the parameters): stage 1 screens every
-//! candidate on a grid of `grid_points` values of its first parameter (log-spaced when the window
-//! spans two decades) with `screen_seeds` seeds (multi-fidelity: fewer seeds, same resolution);
-//! stage 2 refines the `refine_top` best effects and the `refine_top` best inputs that beat the
-//! baseline at screening: the grid again with the full ensemble (this is the profile for the
-//! interval), then golden-section search in the bracket around the best grid point
+//! candidate on an even grid of `grid_points` values of its first parameter (log-spaced over two
+//! decades) plus a point 1/8 of the way from the value where the candidate is off (`bounds.rs`:
+//! no debond, full adhesion, the calibration at the test temperature; an input's nominal value)
+//! towards each end of the window, so a small true shift has a grid point near it, with
+//! `screen_seeds` seeds at coarse resolution (multi-fidelity): a trial's prediction is the full
+//! baseline plus the change the trial makes to the screening baseline. Stage 2 refines the
+//! `refine_top` best effects and the `refine_top` best inputs that beat the baseline at
+//! screening: the full ensemble at the screening best and its neighbours (walking on while the
+//! best is at an edge; with the neutral value, the baseline itself, these are the profile for the
+//! interval), then golden-section search in the bracket around the best point
 //! (`refine_iterations` evaluations per parameter; several parameters by coordinate descent).
-//! Screening can miss a candidate whose gain at one seed is hidden by that seed's scatter; such a
-//! candidate is reported as "screened out", never as tested.
+//! Screening can miss a candidate whose change at one seed and coarse resolution does not move
+//! the prediction towards the data; such a candidate is reported as "screened out", never as
+//! tested.
 //!
 //! Bounded cost: default windows are physically plausible (`bounds.rs`). Every candidate trial is
-//! first probed: the same plan loaded to a thousandth of the displacement gives the stable time
-//! step dt, hence the steps of the full run, displacement / (speed dt). A trial over the step
-//! budget (`step_budget_factor` x the baseline's steps, default 4) is not run and is reported as
-//! outside the practical range.
+//! first probed: the same plan of the first measurement loaded to a thousandth of the
+//! displacement gives the stable time step dt, hence the steps of the full run,
+//! displacement / (speed dt). A trial over the step budget (`step_budget_factor` x the
+//! baseline's steps on that measurement, default 4) is not run and is reported as outside the
+//! practical range.
 
 use super::bounds;
 use super::compare::{self, Comparison, Simulate};
@@ -70,6 +80,9 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+/// Even screening grid points per fitted parameter unless the request says otherwise (the
+/// near-neutral points come on top).
+pub const DEFAULT_GRID_POINTS: usize = 4;
 /// Family-wise false-alarm level of the candidate tests (before Bonferroni).
 pub const FALSE_ALARM: f64 = 0.05;
 /// Default step budget of a candidate run, as a multiple of the baseline run's steps.
@@ -89,7 +102,7 @@ pub struct DiagnoseOptions {
     pub bounds: BTreeMap<String, BTreeMap<String, [f64; 2]>>,
     /// Uncertain inputs to try (default: all of `inputs.rs`; [] for none).
     pub inputs: Option<Vec<String>>,
-    /// Grid values per fitted parameter (default 5, at least 3).
+    /// Screening grid values per fitted parameter (default 4, at least 3).
     pub grid_points: Option<usize>,
     /// Golden-section evaluations per parameter in stage 2 (default 5).
     pub refine_iterations: Option<usize>,
@@ -347,7 +360,8 @@ pub struct CandidateResult {
     pub refined: bool,
     /// False when every trial gave the same misfit: the measurements do not see this effect.
     pub sensitive: bool,
-    /// Best chi^2 at screening (fewer seeds).
+    /// Best chi^2 at screening (the trial's change at the screening seeds and coarse resolution
+    /// added to the full baseline).
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     #[schema(nullable)] // NaN is written as null
@@ -399,6 +413,15 @@ pub struct Diagnosis {
     /// baseline's own chi^2 sits among specimens without a missing effect).
     #[serde(default)]
     pub null_baseline_chi2: Vec<f64>,
+    /// Baseline members behind the model spread (the ensemble's seeds plus the control seeds,
+    /// `ensemble::pooled_sd`).
+    #[serde(default)]
+    pub spread_members: usize,
+    /// The spread's one-sided 95 % upper-confidence factor for that many members.
+    #[serde(default = "nan")]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    pub spread_factor: f64,
+    /// Step budget of a candidate run of the first measurement (the one trials are probed on).
     #[serde(default)]
     pub step_budget: u64,
     /// Effects, ranked.
@@ -463,7 +486,32 @@ impl Axis {
             .map(|k| self.value_at(a + (b - a) * k as f64 / (n - 1) as f64))
             .collect()
     }
+    /// The screening grid: the even grid of [`Axis::grid`] and, with a neutral value inside the
+    /// window, a point [`NEAR_NEUTRAL`] of the way from it towards each end (the neutral value
+    /// itself is the baseline and not in the list), so a small true shift has a point near it
+    /// while the even grid keeps the large ones. Sorted.
+    fn screen_grid(self, n: usize, neutral: Option<f64>) -> Vec<f64> {
+        let mut out = self.grid(n);
+        let tol = 1e-9 * (self.hi - self.lo);
+        if let Some(z) = neutral {
+            for end in [self.lo, self.hi] {
+                if (end - z).abs() > tol {
+                    out.push(z + (end - z) * NEAR_NEUTRAL);
+                }
+            }
+            out.retain(|v| (v - z).abs() > tol);
+        }
+        out.sort_by(f64::total_cmp);
+        out.dedup_by(|a, b| (*a - *b).abs() <= tol);
+        out
+    }
 }
+
+/// Offset of the near-neutral screening points, as a fraction of the way from the neutral value
+/// to the window's end: 1/8, three octaves below the window (a 3 degC calibration shift in a
+/// 0-40 degC window around a 20 degC test has a point at 2.5 degC; the even grid's nearest was
+/// 6.7 degC, a 2.1 x stiffer PVB for a true 1.36 x).
+const NEAR_NEUTRAL: f64 = 0.125;
 
 /// What a candidate changes.
 #[derive(Clone, Copy)]
@@ -547,13 +595,14 @@ impl Evaluator<'_> {
         })
     }
 
-    /// Ensemble statistics of each trial on (its version of) the measurements.
+    /// Ensemble statistics of each trial on (its version of) the measurements; with a `budget`,
+    /// trials are probed first and those over it not run.
     fn stats(
         &self,
         trials: &[Trial],
         ms: &[Measurement],
         seeds: &[u64],
-        probe: bool,
+        budget: Option<u64>,
     ) -> Vec<Result<Vec<ModelStats>, String>> {
         let keys = memo_keys(trials, ms, seeds);
         let todo: Vec<usize> = {
@@ -563,7 +612,7 @@ impl Evaluator<'_> {
                 .collect()
         };
         let (mut prepared, mut failed) = prepare(trials, &todo, ms, seeds);
-        if let (true, Some(budget)) = (probe, self.budget) {
+        if let Some(budget) = budget {
             prepared = self.drop_over_budget(prepared, budget, &mut failed);
         }
         let members = self.run_members(&prepared, seeds);
@@ -578,8 +627,11 @@ impl Evaluator<'_> {
             .collect()
     }
 
-    /// Probe each prepared trial (one run per measurement) and move the ones whose full run
-    /// would exceed `budget` steps, or whose probe fails, to `failed`.
+    /// Probe each prepared trial (one run: the first measurement's first row at the first seed;
+    /// the stable time step is a property of the materials, so one measurement tells the ratio
+    /// to the baseline for all) and move the ones whose full run would exceed `budget` steps (the
+    /// factor times the baseline's steps on the first measurement), or whose probe fails, to
+    /// `failed`.
     fn drop_over_budget(
         &self,
         prepared: Vec<Prepared>,
@@ -592,7 +644,7 @@ impl Evaluator<'_> {
             .flat_map(|(pi, (_, _, ps))| {
                 ps.iter()
                     .enumerate()
-                    .filter(|(_, p)| p.1 == 0 && p.2 == 0)
+                    .filter(|(_, p)| p.0 == 0 && p.1 == 0 && p.2 == 0)
                     .map(move |(j, _)| (pi, j))
             })
             .collect();
@@ -683,7 +735,7 @@ impl Evaluator<'_> {
         seeds: &[u64],
         weights: &[Vec<f64>],
     ) -> Vec<Result<Score, String>> {
-        let st = self.stats(trials, ms, seeds, true);
+        let st = self.stats(trials, ms, seeds, self.budget);
         trials
             .iter()
             .zip(st)
@@ -754,6 +806,9 @@ struct Cand {
     fit_idx: Vec<usize>,
     /// For an input: nominal value (first measurement).
     nominal: Option<f64>,
+    /// Per axis: the value where the candidate is off (`bounds.rs`; an input's factor 1), if it
+    /// lies in the window. A trial with every axis there is the baseline.
+    neutral: Vec<Option<f64>>,
     start: Vec<f64>,
     screen: Vec<(Vec<f64>, f64)>,
     screen_best: (Vec<f64>, f64),
@@ -785,7 +840,23 @@ impl Cand {
         }
         p
     }
+    /// Whether `values` is the neutral point (every axis at its neutral value).
+    fn is_neutral(&self, values: &[f64]) -> bool {
+        !self.neutral.is_empty()
+            && self
+                .neutral
+                .iter()
+                .zip(values)
+                .all(|(z, v)| z.is_some_and(|z| (z - v).abs() <= 1e-12 * z.abs().max(1.0)))
+    }
     fn trial(&self, model: &[EffectSpec], values: &[f64]) -> Trial {
+        if self.is_neutral(values) {
+            // the candidate is off: the baseline itself (memoised, no new runs)
+            return Trial {
+                effects: model.to_vec(),
+                input: None,
+            };
+        }
         match self.subject {
             Subject::Effect(info) => {
                 let mut effects = model.to_vec();
@@ -804,30 +875,47 @@ impl Cand {
             },
         }
     }
-    fn record(&mut self, full: bool, v: Vec<f64>, r: Result<Score, String>) {
+    /// Record a full-ensemble trial (the profile).
+    fn record(&mut self, v: Vec<f64>, r: Result<Score, String>) {
         match r {
             Ok(s) => {
-                if full {
-                    self.full.push((v.clone(), s.chi2));
-                    if self.best.as_ref().is_none_or(|b| s.chi2 < b.1.chi2) {
-                        self.best = Some((v, s));
-                    }
-                } else {
-                    self.screen.push((v.clone(), s.chi2));
-                    if s.chi2 < self.screen_best.1 {
-                        self.screen_best = (v, s.chi2);
-                    }
+                self.full.push((v.clone(), s.chi2));
+                if self.best.as_ref().is_none_or(|b| s.chi2 < b.1.chi2) {
+                    self.best = Some((v, s));
                 }
             }
-            Err(e) => {
-                if e.starts_with(OVER_BUDGET) {
-                    self.over_budget += 1;
-                }
-                if self.notes.len() < 3 {
-                    self.notes.push(format!("trial {v:?}: {e}"));
-                }
-            }
+            Err(e) => self.failed(&v, e),
         }
+    }
+    /// Record a screening trial (its chi^2).
+    fn record_screen(&mut self, v: Vec<f64>, r: Result<f64, String>) {
+        match r {
+            Ok(chi2) => {
+                self.screen.push((v.clone(), chi2));
+                if chi2 < self.screen_best.1 {
+                    self.screen_best = (v, chi2);
+                }
+            }
+            Err(e) => self.failed(&v, e),
+        }
+    }
+    fn failed(&mut self, v: &[f64], e: String) {
+        if e.starts_with(OVER_BUDGET) {
+            self.over_budget += 1;
+        }
+        if self.notes.len() < 3 {
+            self.notes.push(format!("trial {v:?}: {e}"));
+        }
+    }
+    /// The sorted values of axis `j` the search steps between: the screening grid (for the first
+    /// axis, else the axis's grid) and the neutral value.
+    fn axis_points(&self, j: usize, grid_n: usize) -> Vec<f64> {
+        let ax = self.axes[j].2;
+        let mut pts = ax.screen_grid(grid_n, self.neutral[j]);
+        pts.extend(self.neutral[j]);
+        pts.sort_by(f64::total_cmp);
+        pts.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * a.abs().max(1.0));
+        pts
     }
     fn current(&self) -> Vec<f64> {
         self.best
@@ -861,6 +949,7 @@ fn build_cands(
         axes: vec![],
         fit_idx: vec![],
         nominal: None,
+        neutral: vec![],
         start: vec![],
         screen: vec![],
         screen_best: (vec![], f64::INFINITY),
@@ -870,6 +959,9 @@ fn build_cands(
         over_budget: 0,
         refined: false,
     };
+    let p0 = ms[0]
+        .plan(&[], 0)
+        .map_err(|e| format!("measurement `{}`: {}: {}", ms[0].name, e.field, e.message))?;
     let mut out = vec![];
     for info in effects {
         let mut c = blank(Subject::Effect(info));
@@ -890,16 +982,23 @@ fn build_cands(
                 hi,
                 log: lo > 0.0 && hi / lo >= 100.0,
             };
+            let z = bounds::window(info.name, q.name)
+                .and_then(|w| w.neutral_value(&p0))
+                .filter(|z| (lo..=hi).contains(z));
             c.axes.push((q.name.into(), q.unit.into(), ax, source));
+            c.neutral.push(z);
             c.fit_idx.push(k);
             c.start.push(q.default.clamp(lo, hi));
         }
         out.push(c);
     }
-    let p0 = ms[0]
-        .plan(&[], 0)
-        .map_err(|e| format!("measurement `{}`: {}: {}", ms[0].name, e.field, e.message))?;
+    let plans: Vec<crate::input::Plan> = ms.iter().filter_map(|m| m.plan(&[], 0).ok()).collect();
     for info in ins {
+        // the nominal value of the first measurement whose specimen has the input (`inputs.rs`);
+        // an input no measurement has is not a candidate
+        let Some(p) = plans.iter().find(|p| info.tests.contains(&p.test.as_str())) else {
+            continue;
+        };
         let mut c = blank(Subject::Input(info));
         let ax = Axis {
             lo: info.lo_factor,
@@ -908,7 +1007,8 @@ fn build_cands(
         };
         c.axes
             .push((info.name.into(), info.unit.into(), ax, info.source.into()));
-        c.nominal = Some(inputs::nominal(info, &p0));
+        c.nominal = Some(inputs::nominal(info, p));
+        c.neutral.push(Some(1.0));
         c.start.push(1.0);
         out.push(c);
     }
@@ -925,37 +1025,51 @@ struct Refine<'a> {
     iters: usize,
 }
 
-/// Stage 2 for one candidate: full-ensemble grid per parameter, then golden section in the
-/// bracket around the best grid point (coordinate descent over parameters).
+/// Stage 2 for one candidate, per parameter (coordinate descent): the full ensemble at the
+/// screening best and its neighbours among the screening points and the neutral value, walking
+/// on while the best is at an edge of what was evaluated (these are the profile for the
+/// interval), then golden section in the bracket around the best point.
 fn refine(c: &mut Cand, ev: &Evaluator, r: &Refine) {
     for j in 0..c.axes.len() {
         let ax = c.axes[j].2;
-        let grid = ax.grid(r.grid_n);
+        let pts = c.axis_points(j, r.grid_n);
         let base = c.current();
-        let vs: Vec<Vec<f64>> = grid
-            .iter()
-            .map(|&g| {
-                let mut v = base.clone();
-                v[j] = g;
-                v
-            })
-            .collect();
-        let ts: Vec<Trial> = vs.iter().map(|v| c.trial(r.model, v)).collect();
-        for (v, s) in vs.into_iter().zip(ev.score(&ts, r.ms, r.seeds, r.weights)) {
-            c.record(true, v, s);
+        let k0 = nearest(&pts, base[j]);
+        let mut f: Vec<Option<f64>> = vec![None; pts.len()];
+        let mut todo = vec![k0.saturating_sub(1), k0, (k0 + 1).min(pts.len() - 1)];
+        let mut kbest = k0;
+        loop {
+            todo.retain(|&k| f[k].is_none());
+            todo.dedup();
+            if todo.is_empty() {
+                break;
+            }
+            let vs: Vec<Vec<f64>> = todo
+                .iter()
+                .map(|&k| {
+                    let mut v = base.clone();
+                    v[j] = pts[k];
+                    v
+                })
+                .collect();
+            let ts: Vec<Trial> = vs.iter().map(|v| c.trial(r.model, v)).collect();
+            for ((v, s), &k) in vs
+                .into_iter()
+                .zip(ev.score(&ts, r.ms, r.seeds, r.weights))
+                .zip(&todo)
+            {
+                f[k] = Some(s.as_ref().map(|s| s.chi2).unwrap_or(f64::INFINITY));
+                c.record(v, s);
+            }
+            kbest = (0..pts.len())
+                .filter(|&k| f[k].is_some())
+                .min_by(|&a, &b| f[a].unwrap().total_cmp(&f[b].unwrap()))
+                .unwrap_or(k0);
+            todo = vec![kbest.saturating_sub(1), (kbest + 1).min(pts.len() - 1)];
         }
-        let Some(best_v) = c.best.as_ref().map(|b| b.0[j]) else {
-            continue;
-        };
-        let k = grid
-            .iter()
-            .enumerate()
-            .min_by(|a, b| (a.1 - best_v).abs().total_cmp(&(b.1 - best_v).abs()))
-            .map(|x| x.0)
-            .unwrap_or(0);
         let (mut a, mut b) = (
-            ax.u_of(grid[k.saturating_sub(1)]),
-            ax.u_of(grid[(k + 1).min(grid.len() - 1)]),
+            ax.u_of(pts[kbest.saturating_sub(1)]),
+            ax.u_of(pts[(kbest + 1).min(pts.len() - 1)]),
         );
         let g = (5f64.sqrt() - 1.0) / 2.0;
         let eval = |c: &mut Cand, u: f64| -> f64 {
@@ -965,7 +1079,7 @@ fn refine(c: &mut Cand, ev: &Evaluator, r: &Refine) {
                 .score(&[c.trial(r.model, &v)], r.ms, r.seeds, r.weights)
                 .remove(0);
             let f = s.as_ref().map(|s| s.chi2).unwrap_or(f64::INFINITY);
-            c.record(true, v, s);
+            c.record(v, s);
             f
         };
         let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
@@ -985,6 +1099,15 @@ fn refine(c: &mut Cand, ev: &Evaluator, r: &Refine) {
         }
     }
     c.refined = true;
+}
+
+/// Index of the value in `pts` nearest to `v`.
+fn nearest(pts: &[f64], v: f64) -> usize {
+    pts.iter()
+        .enumerate()
+        .min_by(|a, b| (a.1 - v).abs().total_cmp(&(b.1 - v).abs()))
+        .map(|x| x.0)
+        .unwrap_or(0)
 }
 
 fn sensitive(trials: &[(Vec<f64>, f64)]) -> bool {
@@ -1306,7 +1429,7 @@ pub fn diagnose(
         return Err("no measurements to diagnose against".into());
     }
     opts.validate(model).map_err(|(f, m)| format!("{f}: {m}"))?;
-    let grid_n = opts.grid_points.unwrap_or(5);
+    let grid_n = opts.grid_points.unwrap_or(DEFAULT_GRID_POINTS);
     let iters = opts.refine_iterations.unwrap_or(5).clamp(2, 60);
     let top = opts.refine_top.unwrap_or(3);
     let nseeds = opts.seeds.unwrap_or(ensemble::DEFAULT_SEEDS);
@@ -1332,21 +1455,26 @@ pub fn diagnose(
     let est = rows
         * (nseeds
             + null_n
-            + cands.len() * grid_n * screen.len()
-            + 2 * top * (grid_n + iters) * nseeds);
+            + (cands.len() * grid_n + 1) * screen.len()
+            + 2 * top * (3 + iters) * nseeds);
     ev.total.store(est, Ordering::Relaxed);
-    // baseline: full ensemble, its spread the fixed model uncertainty of every trial
+    // baseline: the full ensemble and the control specimens of the null (`null.rs`), the
+    // baseline on other seeds: together they estimate the model's spread, the fixed model
+    // uncertainty of every trial
     let base_trial = Trial {
         effects: model.to_vec(),
         input: None,
     };
     let base_stats = ev
-        .stats(std::slice::from_ref(&base_trial), ms, &seeds, false)
+        .stats(std::slice::from_ref(&base_trial), ms, &seeds, None)
         .remove(0)
         .map_err(|e| format!("baseline model: {e}"))?;
-    let weights: Vec<Vec<f64>> = base_stats.iter().map(|s| s.sd.clone()).collect();
+    let ctl_stats = control_runs(&ev, &base_trial, ms, &null_seeds)?;
+    let weights = pooled_weights(ms, &base_stats, &ctl_stats, None);
+    let spread_members = nseeds + ctl_stats.len();
     let base_cmp = compare::evaluate_stats(model, ms, None, &base_stats, Some(&weights))?;
-    let base_steps = base_stats.iter().map(|s| s.steps).max().unwrap_or(0);
+    // the budget of a run of the first measurement, the one every trial is probed on
+    let base_steps = base_stats[0].steps;
     let factor = opts.step_budget_factor.unwrap_or(STEP_BUDGET_FACTOR);
     let budget = ((base_steps.max(1) as f64) * factor).ceil() as u64;
     ev.budget = Some(budget);
@@ -1357,30 +1485,19 @@ pub fn diagnose(
     };
     let ne0 = base_cmp.n_eff;
     let base_gof_p = 1.0 - stats::chi2_cdf(base.chi2 * ne0 / base.n, ne0.max(1.0));
-    let ctl = controls(&ev, &base_trial, ms, &null_seeds, &base_stats, &weights)?;
-    let base_screen = ev
-        .stats(std::slice::from_ref(&base_trial), ms, &screen, false)
-        .remove(0)
-        .and_then(|s| compare::evaluate_stats(model, ms, None, &s, Some(&weights)))
-        .map(|c| c.chi2)
-        .map_err(|e| format!("baseline model: {e}"))?;
-    // stage 1: screening
-    let mut trials = vec![];
-    let mut owners = vec![];
-    for (ci, c) in cands.iter().enumerate() {
-        for g in c.axes[0].2.grid(grid_n) {
-            let mut v = c.start.clone();
-            v[0] = g;
-            trials.push(c.trial(model, &v));
-            owners.push((ci, v));
-        }
-    }
-    for ((ci, v), s) in owners
-        .into_iter()
-        .zip(ev.score(&trials, ms, &screen, &weights))
-    {
-        cands[ci].record(false, v, s);
-    }
+    let ctl = controls(ms, &null_seeds, &ctl_stats, &base_stats);
+    // stage 1: screening (coarse resolution, the screening seeds)
+    let sc = Screen {
+        model,
+        ms,
+        seeds: &screen,
+        weights: &weights,
+        base: &base_stats,
+        grid_n,
+        factor,
+    };
+    screening(&mut cands, &ev, &sc)?;
+    let base_screen = base.chi2;
     // stage 2: the best effects and the best inputs that beat the baseline at screening
     let pick = |want_input: bool| -> Vec<usize> {
         let mut o: Vec<usize> = (0..cands.len())
@@ -1469,6 +1586,8 @@ pub fn diagnose(
         seeds,
         null_seeds,
         null_baseline_chi2: ctl.iter().map(|c| c.chi2_0).collect(),
+        spread_members,
+        spread_factor: ensemble::spread_factor(spread_members),
         step_budget: budget,
         candidates: effects,
         inputs: ins,
@@ -1490,6 +1609,9 @@ pub fn diagnose(
 struct Control {
     /// Values per measurement on the measured points.
     y: Vec<Vec<f64>>,
+    /// The model spread per measurement pooled without this control (leave-one-out): a control
+    /// is scored as the data are, with a spread it did not help estimate.
+    w: Vec<Vec<f64>>,
     chi2_0: f64,
 }
 
@@ -1500,37 +1622,144 @@ struct NullFit {
     samples: usize,
 }
 
-/// Run the baseline on the control seeds and make the control pseudo-measurements.
-fn controls(
+/// Run the baseline on the control seeds (one single-seed prediction per seed).
+fn control_runs(
     ev: &Evaluator,
     base: &Trial,
     ms: &[Measurement],
     seeds: &[u64],
-    base_stats: &[ModelStats],
-    weights: &[Vec<f64>],
-) -> Result<Vec<Control>, String> {
-    let members: Vec<Result<Vec<ModelStats>, String>> = seeds
+) -> Result<Vec<Vec<ModelStats>>, String> {
+    seeds
         .par_iter()
         .map(|&s| {
-            ev.stats(std::slice::from_ref(base), ms, &[s], false)
+            ev.stats(std::slice::from_ref(base), ms, &[s], None)
                 .remove(0)
+                .map_err(|e| format!("control seed {s}: {e}"))
         })
-        .collect();
-    members
-        .into_iter()
+        .collect()
+}
+
+/// The model spread per measurement, pooled over the ensemble's members and the controls (all
+/// the baseline, `ensemble::pooled_sd`): the fixed weights of the diagnosis; without control
+/// `skip` for that control's own score.
+fn pooled_weights(
+    ms: &[Measurement],
+    base: &[ModelStats],
+    ctl: &[Vec<ModelStats>],
+    skip: Option<usize>,
+) -> Vec<Vec<f64>> {
+    ms.iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let sets: Vec<&ModelStats> = std::iter::once(&base[i])
+                .chain(
+                    ctl.iter()
+                        .enumerate()
+                        .filter(|(j, _)| Some(*j) != skip)
+                        .map(|(_, c)| &c[i]),
+                )
+                .collect();
+            ensemble::pooled_sd(m, &sets)
+        })
+        .collect()
+}
+
+/// The control pseudo-measurements: each control run plus noise of the measurement's
+/// uncertainty (`null.rs`), with its chi^2 against the baseline on the spread pooled without it.
+fn controls(
+    ms: &[Measurement],
+    seeds: &[u64],
+    ctl: &[Vec<ModelStats>],
+    base_stats: &[ModelStats],
+) -> Vec<Control> {
+    ctl.iter()
         .zip(seeds)
-        .map(|(st, &seed)| {
-            let st = st.map_err(|e| format!("control seed {seed}: {e}"))?;
+        .enumerate()
+        .map(|(j, (st, &seed))| {
             let mut rng = null::Normal::new(seed.wrapping_mul(0x2545_F491_4F6C_DD1D));
             let y: Vec<Vec<f64>> = ms
                 .iter()
-                .zip(&st)
+                .zip(st)
                 .map(|(m, s)| null::with_noise(&s.mean, &m.sd, &mut rng))
                 .collect();
-            let chi2_0 = control_chi2(&y, ms, base_stats, weights);
-            Ok(Control { y, chi2_0 })
+            let w = pooled_weights(ms, base_stats, ctl, Some(j));
+            let chi2_0 = control_chi2(&y, ms, base_stats, &w);
+            Control { y, w, chi2_0 }
         })
         .collect()
+}
+
+/// Stage 1 context.
+struct Screen<'a> {
+    model: &'a [EffectSpec],
+    ms: &'a [Measurement],
+    seeds: &'a [u64],
+    weights: &'a [Vec<f64>],
+    /// The full baseline ensemble on the measurements.
+    base: &'a [ModelStats],
+    grid_n: usize,
+    /// Step budget factor.
+    factor: f64,
+}
+
+/// The measurements at coarse resolution (unchanged when they are coarse already).
+fn coarse(ms: &[Measurement]) -> Vec<Measurement> {
+    ms.iter()
+        .map(|m| {
+            let mut c = m.clone();
+            c.conditions
+                .insert("resolution".into(), serde_json::Value::from("coarse"));
+            c
+        })
+        .collect()
+}
+
+/// Stage 1: every candidate on its screening grid and at its neutral value (the baseline, free),
+/// with the screening seeds at coarse resolution (multi-fidelity). A trial's prediction is the
+/// full baseline's mean plus the change the candidate makes to the screening baseline (same
+/// seeds, same resolution), mu_0 + (mu_t,s - mu_0,s): the screening seeds' packing and the
+/// resolution largely cancel in the change, and the chi^2 is on the diagnosis's weights, so a
+/// candidate beats the baseline at screening when its change moves the full baseline towards
+/// the data. Trials over the step budget (the factor times the screening baseline's steps on
+/// the first measurement) are not run.
+fn screening(cands: &mut [Cand], ev: &Evaluator, sc: &Screen) -> Result<(), String> {
+    let cms = coarse(sc.ms);
+    let base_trial = Trial {
+        effects: sc.model.to_vec(),
+        input: None,
+    };
+    let sbase = ev
+        .stats(std::slice::from_ref(&base_trial), &cms, sc.seeds, None)
+        .remove(0)
+        .map_err(|e| format!("baseline model (screening): {e}"))?;
+    let budget = ((sbase[0].steps.max(1) as f64) * sc.factor).ceil() as u64;
+    let mut trials = vec![];
+    let mut owners = vec![];
+    for (ci, c) in cands.iter().enumerate() {
+        for g in c.axis_points(0, sc.grid_n) {
+            let mut v = c.start.clone();
+            v[0] = g;
+            trials.push(c.trial(sc.model, &v));
+            owners.push((ci, v));
+        }
+    }
+    let st = ev.stats(&trials, &cms, sc.seeds, Some(budget));
+    for ((ci, v), s) in owners.into_iter().zip(st) {
+        let chi2 = s.map(|st| {
+            sc.ms
+                .iter()
+                .enumerate()
+                .map(|(i, m)| {
+                    let pred: Vec<f64> = (0..m.y.len())
+                        .map(|j| sc.base[i].mean[j] + st[i].mean[j] - sbase[i].mean[j])
+                        .collect();
+                    null::chi2(&m.y, &pred, &m.sd, &sc.weights[i])
+                })
+                .sum::<f64>()
+        });
+        cands[ci].record_screen(v, chi2);
+    }
+    Ok(())
 }
 
 /// chi^2 of a control's values against model statistics, on the diagnosis's fixed weights.
@@ -1553,23 +1782,22 @@ fn control_chi2(
 fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[ModelStats]) -> NullFit {
     let ts: Vec<Trial> = c.full.iter().map(|(v, _)| c.trial(r.model, v)).collect();
     let st: Vec<Vec<ModelStats>> = ev
-        .stats(&ts, r.ms, r.seeds, false)
+        .stats(&ts, r.ms, r.seeds, None)
         .into_iter()
         .filter_map(Result::ok)
         .collect();
-    // per measurement: inverse combined variances
-    let w: Vec<Vec<f64>> =
+    // inverse combined variances on a control's own (leave-one-out) spread, flattened
+    let inverse = |weights: &[Vec<f64>]| -> Vec<f64> {
         r.ms.iter()
-            .zip(r.weights)
-            .map(|(m, wm)| {
+            .zip(weights)
+            .flat_map(|(m, wm)| {
                 m.sd.iter()
                     .zip(wm)
                     .map(|(u, s)| 1.0 / (u * u + s * s).max(1e-300))
-                    .collect()
+                    .collect::<Vec<_>>()
             })
-            .collect();
-    let flat = |v: &[Vec<f64>]| v.concat();
-    let wf = flat(&w);
+            .collect()
+    };
     let mu0: Vec<Vec<f64>> = base.iter().map(|s| s.mean.clone()).collect();
     let dirs: Vec<Vec<f64>> = st
         .iter()
@@ -1594,13 +1822,14 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
                     .zip(&mu0)
                     .flat_map(|(y, m0)| y.iter().zip(m0).map(|(a, b)| a - b).collect::<Vec<_>>())
                     .collect();
+            let wf = inverse(&k.w);
             let along = dirs
                 .iter()
                 .map(|g| null::projected_gain(&resid, g, &wf))
                 .fold(0.0, f64::max);
             let trial_min = st
                 .iter()
-                .map(|s| control_chi2(&k.y, r.ms, s, r.weights))
+                .map(|s| control_chi2(&k.y, r.ms, s, &k.w))
                 .fold(f64::INFINITY, f64::min);
             along.max(k.chi2_0 - trial_min).min(k.chi2_0)
         })
@@ -1655,7 +1884,7 @@ fn discriminating(
         .par_iter()
         .map(|(_, m)| {
             let one = std::slice::from_ref(m);
-            let mut s = ev.stats(tr, one, seeds, true).into_iter();
+            let mut s = ev.stats(tr, one, seeds, ev.budget).into_iter();
             let a = s.next().unwrap_or_else(|| Err("no result".into()))?;
             let b = s.next().unwrap_or_else(|| Err("no result".into()))?;
             Ok((a[0].clone(), b[0].clone()))
@@ -1792,5 +2021,35 @@ mod tests {
             log: false,
         };
         assert_eq!(lin.grid(5), vec![0.0, 5.0, 10.0, 15.0, 20.0]);
+        // no neutral value: the even grid
+        assert_eq!(lin.screen_grid(5, None), lin.grid(5));
+    }
+
+    #[test]
+    fn screening_grid_has_points_near_the_neutral_value() {
+        // a temperature window 0-40 degC around a test at 20 degC: the even grid and 2.5 degC
+        // either side of the neutral value
+        let t = Axis {
+            lo: 0.0,
+            hi: 40.0,
+            log: false,
+        };
+        let g = t.screen_grid(4, Some(20.0));
+        let want = [0.0, 40.0 / 3.0, 17.5, 22.5, 80.0 / 3.0, 40.0];
+        assert!(
+            g.len() == 6 && g.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
+            "{g:?}"
+        );
+        // one-sided (no debond at the lower bound): the neutral value itself is not a trial
+        let d = Axis {
+            lo: 0.0,
+            hi: 8.0,
+            log: false,
+        };
+        let g = d.screen_grid(4, Some(0.0));
+        assert!(
+            g.len() == 4 && g[0] == 1.0 && (g[1] - 8.0 / 3.0).abs() < 1e-12,
+            "{g:?}"
+        );
     }
 }
