@@ -339,22 +339,38 @@ fn window_cells(rows: Option<&Value>) -> Vec<(String, Value)> {
         .collect()
 }
 
-/// The shear-lag reference of an MTCT case (`analysis::shear_lag`): its layout's modulus and
-/// the offset/aligned ratio, empty where the spec has no measured packing constants.
+/// The references of an MTCT case: the shear lag (`analysis::shear_lag`) and the plane-stress
+/// continuum (`sweep::stats::continuum_reference`), each as its layout's modulus and the
+/// offset/aligned ratio, empty where the spec has no measured packing constants (and, for the
+/// continuum, for shared nodes).
 fn shear_lag_cells(spec: &Value) -> Vec<(String, Value)> {
     let plan = crate::input::parse_spec(spec).ok();
     let r = plan
         .as_ref()
         .and_then(crate::analysis::shear_lag::mtct_reference);
-    let own = plan.zip(r).map(|(p, r)| match p.cracks {
-        crate::input::Cracks::Offset => r.offset_mpa,
-        crate::input::Cracks::Aligned => r.aligned_mpa,
-    });
+    let c = plan
+        .as_ref()
+        .and_then(super::sweep::stats::continuum_reference);
+    let offset = plan
+        .as_ref()
+        .is_some_and(|p| p.cracks == crate::input::Cracks::Offset);
+    let own = |a: f64, o: f64| if offset { o } else { a };
     vec![
-        ("shear_lag_initial_modulus_mpa".into(), json!(own)),
+        (
+            "shear_lag_initial_modulus_mpa".into(),
+            json!(r.map(|r| own(r.aligned_mpa, r.offset_mpa))),
+        ),
         (
             "shear_lag_offset_over_aligned".into(),
             json!(r.map(|r| r.ratio)),
+        ),
+        (
+            "continuum_initial_modulus_mpa".into(),
+            json!(c.map(|c| own(c.aligned_mpa, c.offset_mpa))),
+        ),
+        (
+            "continuum_offset_over_aligned".into(),
+            json!(c.map(|c| c.ratio)),
         ),
     ]
 }
@@ -889,6 +905,31 @@ mod tests {
             m.rows[0][col("shear_lag_offset_over_aligned")],
             json!(r.ratio)
         );
+        let c = crate::analysis::shear_lag::continuum::mtct_continuum(
+            &plan,
+            crate::analysis::shear_lag::continuum::DEFAULT_NY,
+        )
+        .unwrap();
+        assert_eq!(
+            m.rows[1][col("continuum_initial_modulus_mpa")],
+            json!(c.offset_mpa)
+        );
+        assert_eq!(
+            m.rows[0][col("continuum_initial_modulus_mpa")],
+            json!(c.aligned_mpa)
+        );
+        assert_eq!(
+            m.rows[0][col("continuum_offset_over_aligned")],
+            json!(c.ratio)
+        );
+        // shared nodes: the shear lag applies, the continuum does not
+        let mut s = case(3, 10.0, "aligned");
+        s.spec["adhesion"] = json!("shared_nodes");
+        let m = metrics_table(std::slice::from_ref(&s), &[]);
+        let col = |name: &str| m.columns.iter().position(|c| c == name).unwrap();
+        assert!(m.rows[0][col("shear_lag_initial_modulus_mpa")].is_number());
+        assert_eq!(m.rows[0][col("continuum_initial_modulus_mpa")], Value::Null);
+        assert_eq!(m.rows[0][col("continuum_offset_over_aligned")], Value::Null);
     }
 
     #[test]

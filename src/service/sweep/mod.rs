@@ -277,7 +277,7 @@ fn case_info(
 
 /// `GET /api/sweeps/{id}`: counts, progress, cases with metrics, ensemble groups, modulus curves.
 pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Sweep>, ApiError> {
-    let (sweep, cases, infos, executor, arrays, request) = blocking(&state, move |st| {
+    let (sweep, cases, infos, executor, arrays, references) = blocking(&state, move |st| {
         let Some((sweep, cases)) = st.store().sweep(id)? else {
             return Ok(None);
         };
@@ -285,7 +285,9 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Sweep
         let executor = st.store().sweep_executor(id)?.unwrap_or_default();
         let arrays = st.store().slurm_arrays(id)?;
         let request = st.store().sweep_request(id)?;
-        Ok(Some((sweep, cases, infos, executor, arrays, request)))
+        let by_job: HashMap<i64, &CaseInfo> = infos.iter().map(|i| (i.job_id, i)).collect();
+        let references = case_references(request.as_deref(), &cases, &by_job);
+        Ok(Some((sweep, cases, infos, executor, arrays, references)))
     })
     .await?
     .ok_or_else(|| ApiError::not_found("sweep", id))?;
@@ -299,7 +301,6 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Sweep
         });
     }
     let by_job: HashMap<i64, &CaseInfo> = infos.iter().map(|i| (i.job_id, i)).collect();
-    let references = case_references(request.as_deref(), &cases, &by_job);
     let coords: Vec<_> = cases
         .iter()
         .map(|c| case_info(c, by_job.get(&c.job_id).copied()))
@@ -330,7 +331,8 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Sweep
                 n50: c.n50,
                 cracks: &c.cracks,
                 adhesion: &c.adhesion,
-                shear_lag: *r,
+                shear_lag: r.0,
+                continuum: r.1,
             },
         )
         .collect();
@@ -382,14 +384,19 @@ pub async fn get(State(state): State<AppState>, Id(id): Id) -> Result<Json<Sweep
     }))
 }
 
-/// The shear-lag reference of each case (`analysis::shear_lag::mtct_reference`), from its plan:
-/// the stored request expanded again (cheap: no packing) and the case's index in it. None for
-/// sweeps stored before case indices, unreadable requests and non-MTCT cases.
+/// The shear-lag and continuum references of each case (`analysis::shear_lag::mtct_reference`,
+/// `stats::continuum_reference`), from its plan: the stored request expanded again (cheap: no
+/// packing) and the case's index in it. None for sweeps stored before case indices, unreadable
+/// requests and non-MTCT cases. The continuum solve (about 0.1 s per distinct specimen, then
+/// memoised) is why this runs on the blocking pool.
 fn case_references(
     request: Option<&str>,
     cases: &[CaseRecord],
     by_job: &HashMap<i64, &CaseInfo>,
-) -> Vec<Option<crate::analysis::shear_lag::Reference>> {
+) -> Vec<(
+    Option<crate::analysis::shear_lag::Reference>,
+    Option<stats::Continuum>,
+)> {
     let expanded = request
         .and_then(|t| serde_json::from_str::<Value>(t).ok())
         .and_then(|b| expand(&b).ok());
@@ -397,8 +404,13 @@ fn case_references(
         .iter()
         .map(|c| {
             let i = usize::try_from(by_job.get(&c.job_id)?.index).ok()?;
-            crate::analysis::shear_lag::mtct_reference(&expanded.as_ref()?.cases.get(i)?.plan)
+            let plan = &expanded.as_ref()?.cases.get(i)?.plan;
+            Some((
+                crate::analysis::shear_lag::mtct_reference(plan),
+                stats::continuum_reference(plan),
+            ))
         })
+        .map(Option::unwrap_or_default)
         .collect()
 }
 
@@ -928,6 +940,7 @@ fn cli_summary(
             cracks: cr,
             adhesion: ad,
             shear_lag: crate::analysis::shear_lag::mtct_reference(&c.plan),
+            continuum: stats::continuum_reference(&c.plan),
         })
         .collect();
     let cases: Vec<Value> = sweep

@@ -3,7 +3,10 @@
 //! fitting window; the paper's Fig. 7 as data: initial modulus against N50 per series, with
 //! mean and sd per point, per fitting window, and the shear-lag reference
 //! (`analysis::shear_lag`); and the offset/aligned E0 ratio per (adhesion, series, N50), under
-//! the default criterion and per window, with the analytic ratio.
+//! the default criterion and per window, with the analytic ratio. Beside the shear lag, the
+//! plane-stress continuum reference (`analysis::shear_lag::continuum`, calibrated adhesion only,
+//! null elsewhere): the limit the DEM converges to under PVB refinement (docs/fidelity.md,
+//! section 7), where the membrane shear lag is only a first-order estimate.
 //!
 //! Sample standard deviation: s = sqrt( sum (x_i - mean)^2 / (n - 1) ), undefined (null) for
 //! n < 2. Unfinished or failed cases and non-finite values are left out of every statistic.
@@ -11,11 +14,61 @@
 //! `ratio_mean` and `ratio_sd` = mean and sample sd of the per-seed ratios E0_offset(s) /
 //! E0_aligned(s) over the seeds s finished in both layouts (the same packing seed).
 
+use crate::analysis::shear_lag::continuum::{mtct_continuum, DEFAULT_NY};
 use crate::analysis::shear_lag::Reference;
 use crate::engine::metrics::MODULUS_WINDOWS_STRAIN;
+use crate::input::{Cracks, Plan};
 use serde::Serialize;
 use serde_json::{Map, Value};
 use std::collections::BTreeMap;
+use std::sync::Mutex;
+
+/// The plane-stress continuum reference of one MTCT specimen (`analysis::shear_lag::continuum`,
+/// `DEFAULT_NY` elements across the interlayer): E0 of both layouts, MPa, and their ratio.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct Continuum {
+    pub aligned_mpa: f64,
+    pub offset_mpa: f64,
+    /// offset / aligned.
+    pub ratio: f64,
+}
+
+/// Plans solved so far (seed and cracks cleared: the reference depends on neither) and their
+/// reference. A solve takes about 0.1 s and the results page polls a sweep every few seconds,
+/// so each distinct specimen is solved once per process; bounded, oldest dropped first.
+static CONTINUUM_CACHE: Mutex<Vec<(Plan, Option<Continuum>)>> = Mutex::new(Vec::new());
+const CONTINUUM_CACHE_LEN: usize = 256;
+
+/// The continuum reference of a plan: None for other tests than MTCT, adhesion other than
+/// calibrated (shared nodes have no finite continuum limit) and packings without measured
+/// constants. Memoised (`CONTINUUM_CACHE`).
+pub fn continuum_reference(plan: &Plan) -> Option<Continuum> {
+    if plan.test != crate::input::TestKind::Mtct
+        || plan.adhesion != crate::input::Adhesion::Calibrated
+    {
+        return None;
+    }
+    let mut key = plan.clone();
+    key.seed = 0;
+    key.cracks = Cracks::Aligned;
+    let cached = |c: &Vec<(Plan, Option<Continuum>)>| c.iter().find(|e| e.0 == key).map(|e| e.1);
+    if let Some(r) = cached(&CONTINUUM_CACHE.lock().unwrap_or_else(|e| e.into_inner())) {
+        return r;
+    }
+    let r = mtct_continuum(plan, DEFAULT_NY).map(|c| Continuum {
+        aligned_mpa: c.aligned_mpa,
+        offset_mpa: c.offset_mpa,
+        ratio: c.ratio,
+    });
+    let mut cache = CONTINUUM_CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    if cached(&cache).is_none() {
+        if cache.len() >= CONTINUUM_CACHE_LEN {
+            cache.remove(0);
+        }
+        cache.push((key, r));
+    }
+    r
+}
 
 /// Mean, spread and range of one quantity over an ensemble.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
@@ -62,6 +115,8 @@ pub struct CaseView<'a> {
     pub adhesion: &'a str,
     /// Shear-lag reference of the case's specimen (MTCT with measured packing constants).
     pub shear_lag: Option<Reference>,
+    /// Continuum reference of the case's specimen (`continuum_reference`).
+    pub continuum: Option<Continuum>,
 }
 
 /// E0 of one case per fitting window: (window strain, MPa), from its metrics JSON.
@@ -110,6 +165,9 @@ pub struct Group {
     pub initial_modulus_by_window: Vec<WindowSummary>,
     /// Shear-lag reference of the group's specimen (MTCT with measured packing constants).
     pub shear_lag: Option<Reference>,
+    /// Plane-stress continuum reference of the group's specimen, MPa; null for shared nodes,
+    /// other tests and packings without measured constants.
+    pub continuum: Option<Continuum>,
 }
 
 /// Groups in order of first appearance.
@@ -133,6 +191,7 @@ pub fn groups(cases: &[CaseView]) -> Vec<Group> {
                         metrics: BTreeMap::new(),
                         initial_modulus_by_window: vec![],
                         shear_lag: c.shear_lag,
+                        continuum: c.continuum,
                     },
                     BTreeMap::new(),
                     vec![vec![]; MODULUS_WINDOWS_STRAIN.len()],
@@ -196,6 +255,9 @@ pub struct ModulusCurve {
     /// Shear-lag reference per point (this series' layout), MPa; null without measured
     /// packing constants.
     pub shear_lag_mpa: Vec<Option<f64>>,
+    /// Plane-stress continuum reference per point (this series' layout), MPa; null for shared
+    /// nodes and without measured packing constants.
+    pub continuum_mpa: Vec<Option<f64>>,
     /// The same curve with E0 over each fixed fitting window.
     pub by_window: Vec<WindowCurve>,
 }
@@ -225,6 +287,9 @@ pub struct ModulusRatio {
     pub pairs: Vec<usize>,
     /// Shear-lag ratio (offset / aligned), null without measured packing constants.
     pub shear_lag_ratio: Vec<Option<f64>>,
+    /// Continuum ratio (offset / aligned), null for shared nodes and without measured packing
+    /// constants.
+    pub continuum_ratio: Vec<Option<f64>>,
     /// The same per fixed fitting window.
     pub by_window: Vec<WindowRatio>,
 }
@@ -245,6 +310,7 @@ struct Point {
     e0: f64,
     windows: Vec<(f64, f64)>,
     shear_lag: Option<Reference>,
+    continuum: Option<Continuum>,
 }
 
 /// MTCT series in order of first appearance: (cracks, adhesion, series text) and the finished
@@ -281,6 +347,7 @@ fn mtct_series(cases: &[CaseView]) -> Vec<((String, String, String), Vec<Point>)
                 e0,
                 windows: window_moduli(c.metrics),
                 shear_lag: c.shear_lag,
+                continuum: c.continuum,
             });
         }
     }
@@ -324,6 +391,17 @@ pub fn modulus_curves(cases: &[CaseView]) -> Vec<ModulusCurve> {
                     .iter()
                     .map(|(_, g)| {
                         let r = g[0].shear_lag?;
+                        Some(if cracks == "offset" {
+                            r.offset_mpa
+                        } else {
+                            r.aligned_mpa
+                        })
+                    })
+                    .collect(),
+                continuum_mpa: groups
+                    .iter()
+                    .map(|(_, g)| {
+                        let r = g[0].continuum?;
                         Some(if cracks == "offset" {
                             r.offset_mpa
                         } else {
@@ -419,6 +497,7 @@ pub fn modulus_ratios(cases: &[CaseView]) -> Vec<ModulusRatio> {
             ratio_sd: vec![],
             pairs: vec![],
             shear_lag_ratio: vec![],
+            continuum_ratio: vec![],
             by_window: MODULUS_WINDOWS_STRAIN
                 .iter()
                 .map(|&w| WindowRatio {
@@ -443,6 +522,7 @@ pub fn modulus_ratios(cases: &[CaseView]) -> Vec<ModulusRatio> {
             r.ratio_sd.push(sd);
             r.pairs.push(pairs);
             r.shear_lag_ratio.push(pa[0].shear_lag.map(|s| s.ratio));
+            r.continuum_ratio.push(pa[0].continuum.map(|s| s.ratio));
             for w in r.by_window.iter_mut() {
                 let st = ratio_stats(
                     &e0s(pa, Some(w.window_strain)),
@@ -491,6 +571,7 @@ mod tests {
             cracks,
             adhesion: "calibrated",
             shear_lag: None,
+            continuum: None,
         }
     }
 
@@ -576,8 +657,14 @@ mod tests {
             view("of", &p2, Some(&o2), 10.0, "offset"),
             view("of", &p3, Some(&o3), 10.0, "offset"),
         ];
+        let continuum = Continuum {
+            aligned_mpa: 90.0,
+            offset_mpa: 225.0,
+            ratio: 2.5,
+        };
         for c in cases.iter_mut() {
             c.shear_lag = Some(reference);
+            c.continuum = Some(continuum);
         }
         let r = modulus_ratios(&cases);
         assert_eq!(r.len(), 1);
@@ -587,6 +674,7 @@ mod tests {
         assert!((r.ratio_of_means[0] - (1300.0 / 3.0) / 150.0).abs() < 1e-12);
         assert_eq!((r.ratio_mean[0], r.ratio_sd[0]), (Some(3.0), Some(0.0)));
         assert_eq!(r.shear_lag_ratio[0], Some(3.5));
+        assert_eq!(r.continuum_ratio[0], Some(2.5));
         let w = |x: f64| r.by_window.iter().find(|w| w.window_strain == x).unwrap();
         // 0.01: means 150 / 400; per-seed 3 and 2.5 -> mean 2.75, sd sqrt(0.125)
         assert!((w(0.01).ratio_of_means[0].unwrap() - 400.0 / 150.0).abs() < 1e-12);
@@ -601,6 +689,8 @@ mod tests {
         let c = modulus_curves(&cases);
         assert_eq!(c[0].shear_lag_mpa, [Some(60.0)]);
         assert_eq!(c[1].shear_lag_mpa, [Some(210.0)]);
+        assert_eq!(c[0].continuum_mpa, [Some(90.0)]);
+        assert_eq!(c[1].continuum_mpa, [Some(225.0)]);
         let cw = c[1]
             .by_window
             .iter()
@@ -618,7 +708,35 @@ mod tests {
         assert_eq!(gw[0].initial_modulus_mpa.mean, 400.0);
         assert_eq!(gw[1].initial_modulus_mpa.n, 2);
         assert_eq!(g[0].shear_lag, Some(reference));
+        assert_eq!(g[0].continuum, Some(continuum));
         assert!(!g[0].metrics.contains_key("initial_modulus_by_window"));
+    }
+
+    #[test]
+    fn continuum_reference_is_the_analysis_solve_for_calibrated_mtct_only() {
+        let plan = |v: Value| crate::input::parse_spec(&v).unwrap();
+        let spec = |adhesion: &str, seed: u64, cracks: &str| {
+            json!({"test": "mtct", "n50": 10, "cracks": cracks, "adhesion": adhesion,
+                   "seed": seed, "resolution": "coarse"})
+        };
+        let p = plan(spec("calibrated", 1, "aligned"));
+        let want = mtct_continuum(&p, DEFAULT_NY).unwrap();
+        let got = continuum_reference(&p).unwrap();
+        assert_eq!(
+            (got.aligned_mpa, got.offset_mpa, got.ratio),
+            (want.aligned_mpa, want.offset_mpa, want.ratio)
+        );
+        // seed and layout do not enter the reference: the cached value serves both
+        assert_eq!(
+            continuum_reference(&plan(spec("calibrated", 7, "offset"))),
+            Some(got)
+        );
+        assert_eq!(
+            continuum_reference(&plan(spec("shared_nodes", 1, "aligned"))),
+            None
+        );
+        let tct = plan(json!({"test": "tct", "resolution": "coarse"}));
+        assert_eq!(continuum_reference(&tct), None);
     }
 
     #[test]
