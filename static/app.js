@@ -810,27 +810,33 @@
     return out;
   }
 
-  // Shear-lag reference lines of Fig. 7: one per (cracks, series), in the calibrated colour of
-  // the layout, dotted, drawn on the canvas (not a series: the legend note names them).
-  function shearLagRefs(curves) {
+  // Dash patterns (CSS px) of the reference lines: dotted the first-order shear lag, dash-dot
+  // the plane-stress continuum reference.
+  const SHEAR_LAG_DASH = [2, 4];
+  const CONTINUUM_DASH = [9, 3, 2, 3];
+
+  // Reference lines of Fig. 7 from the curves' `field` (`shear_lag_mpa`, `continuum_mpa`): one
+  // per (cracks, series), in the calibrated colour of the layout, drawn on the canvas (not a
+  // series: the legend note names them).
+  function modulusRefs(curves, field, name, dash) {
     const refs = [];
     for (const m of curves) {
-      if (!Array.isArray(m.shear_lag_mpa) || !m.shear_lag_mpa.some(Number.isFinite)) continue;
+      if (!Array.isArray(m[field]) || !m[field].some(Number.isFinite)) continue;
       const key = `${m.cracks}|${m.series || ''}`;
       if (refs.some((r) => r.key === key)) continue;
       const st = COMBO_STYLE[`${m.cracks}|calibrated`] || { stroke: '#555' };
-      refs.push({ key, stroke: st.stroke, x: m.n50, y: m.shear_lag_mpa, label: `shear-lag · ${m.cracks}` });
+      refs.push({ key, stroke: st.stroke, dash, x: m.n50, y: m[field], label: `${name} · ${m.cracks}` });
     }
     return refs;
   }
 
-  // Reference polylines (`u._refs`, dotted) and single marked points (`u._marks`) on a plot.
+  // Reference polylines (`u._refs`, dotted unless `dash`) and single marked points (`u._marks`).
   function drawRefs(u) {
     const ctx = u.ctx;
     ctx.save();
     ctx.lineWidth = 1.5 * devicePixelRatio;
-    ctx.setLineDash([2 * devicePixelRatio, 4 * devicePixelRatio]);
     for (const r of u._refs || []) {
+      ctx.setLineDash((r.dash || SHEAR_LAG_DASH).map((d) => d * devicePixelRatio));
       ctx.strokeStyle = r.stroke;
       ctx.beginPath();
       let started = false;
@@ -872,7 +878,7 @@
         if (Number.isFinite(x) && Number.isFinite(y) && !(u.scales.y.distr === 3 && y <= 0)) pts.push(`${(bx + u.valToPos(x, 'x')).toFixed(1)},${(by + u.valToPos(y, 'y')).toFixed(1)}`);
       });
       // a path, not a polyline: polylines are the plot's series (the browser test counts them)
-      if (pts.length) out += `<path fill="none" stroke="${r.stroke}" stroke-width="1.5" stroke-dasharray="2 4" d="M${pts.join(' L')}"/>`;
+      if (pts.length) out += `<path fill="none" stroke="${r.stroke}" stroke-width="1.5" stroke-dasharray="${(r.dash || SHEAR_LAG_DASH).join(' ')}" d="M${pts.join(' L')}"/>`;
     }
     for (const m of u._marks || []) {
       const x = bx + u.valToPos(m.x, 'x');
@@ -913,7 +919,9 @@
     const data = tables.length === 1 ? tables[0] : uPlot.join(tables);
     let xmax = 0;
     for (const m of curves) for (const v of m.n50) xmax = Math.max(xmax, v);
-    const refs = shearLagRefs(curves);
+    const shearLag = modulusRefs(curves, 'shear_lag_mpa', 'shear-lag', SHEAR_LAG_DASH);
+    const continuum = modulusRefs(curves, 'continuum_mpa', 'continuum', CONTINUUM_DASH);
+    const refs = shearLag.concat(continuum);
     let refMax = 0;
     for (const r of refs) for (const v of r.y) if (Number.isFinite(v)) refMax = Math.max(refMax, v);
     const series = [{ label: 'N50' }].concat(
@@ -955,7 +963,12 @@
     plots.modulus._refs = refs;
     plots.modulus.redraw();
     addSaveButtons(box, plots.modulus, `sweep-${sweep.id}-modulus`);
-    refNote(box, refs.length ? `dotted: first-order shear-lag reference (${refs.map((r) => r.label.replace('shear-lag · ', '')).join(', ')}; measured packing E, G; docs/fidelity.md section 3); error bars: ± 1 sd over seeds` : '');
+    const notes = [];
+    if (shearLag.length) notes.push(`dotted: first-order shear-lag reference (${shearLag.map((r) => r.label.replace('shear-lag · ', '')).join(', ')}; measured packing E, G; docs/fidelity.md section 3)`);
+    if (continuum.length) notes.push(`dash-dot: plane-stress continuum reference, the limit the DEM converges to under PVB refinement (${continuum.map((r) => r.label.replace('continuum · ', '')).join(', ')}; calibrated adhesion; docs/fidelity.md section 7)`);
+    if (notes.length) notes.push('error bars: ± 1 sd over seeds');
+    refNote(box, notes.join('; '));
+    box.dataset.refs = refs.map((r) => r.label).join(', ');
   }
 
   // A modulus curve with `mean`/`sd` per point (seed ensembles) or plain values; sd may be absent.
@@ -1004,7 +1017,7 @@
 
   // The paper's headline: offset over aligned initial modulus, per adhesion model, against N50:
   // the sweep's `modulus_ratios` (ratio of the ensemble means, error bars the sd of the per-seed
-  // ratios), the shear-lag ratio (dotted) and the paper's ~3.6 at N50 10 (diamond). Without
+  // ratios), the shear-lag ratio (dotted), the continuum ratio (dash-dot) and the paper's ~3.6 at N50 10 (diamond). Without
   // `modulus_ratios` (older servers) the ratio of the curves' means.
   const PAPER_RATIO = { n50: 10, ratio: 3.6 };
   function renderRatio(curves, ratios) {
@@ -1015,6 +1028,7 @@
     const tables = [];
     const series = [{ label: 'N50' }];
     let analytic = null;
+    let continuum = null;
     for (const adh of ['calibrated', 'shared_nodes']) {
       let xs = [];
       let ys = [];
@@ -1025,6 +1039,7 @@
         ys = r.ratio_of_means.slice();
         sd = r.ratio_sd;
         if (!analytic && r.shear_lag_ratio && r.shear_lag_ratio.some(Number.isFinite)) analytic = { x: r.n50, y: r.shear_lag_ratio };
+        if (!continuum && Array.isArray(r.continuum_ratio) && r.continuum_ratio.some(Number.isFinite)) continuum = { x: r.n50, y: r.continuum_ratio };
       } else {
         const al = curves.find((m) => m.cracks === 'aligned' && m.adhesion === adh);
         const of = curves.find((m) => m.cracks === 'offset' && m.adhesion === adh);
@@ -1049,7 +1064,7 @@
       return;
     }
     let top = PAPER_RATIO.ratio;
-    if (analytic) for (const v of analytic.y) if (Number.isFinite(v)) top = Math.max(top, v);
+    for (const ref of [analytic, continuum]) if (ref) for (const v of ref.y) if (Number.isFinite(v)) top = Math.max(top, v);
     const data = tables.length === 1 ? tables[0] : uPlot.join(tables);
     let xmax = PAPER_RATIO.n50;
     for (const [xs] of tables) for (const v of xs) xmax = Math.max(xmax, v);
@@ -1070,11 +1085,14 @@
       data,
       box,
     );
-    plots.ratio._refs = analytic ? [{ stroke: '#000000', x: analytic.x, y: analytic.y, label: 'shear-lag' }] : [];
+    plots.ratio._refs = [];
+    if (analytic) plots.ratio._refs.push({ stroke: '#000000', dash: SHEAR_LAG_DASH, x: analytic.x, y: analytic.y, label: 'shear-lag' });
+    if (continuum) plots.ratio._refs.push({ stroke: '#000000', dash: CONTINUUM_DASH, x: continuum.x, y: continuum.y, label: 'continuum' });
+    box.dataset.refs = plots.ratio._refs.map((r) => r.label).join(', ');
     plots.ratio._marks = [{ x: PAPER_RATIO.n50, y: PAPER_RATIO.ratio, fill: '#000000' }];
     plots.ratio.redraw();
     addSaveButtons(box, plots.ratio, `sweep-${state.sweepId}-ratio`);
-    refNote(box, `${analytic ? 'dotted: shear-lag ratio; ' : ''}diamond: the paper's ~3.6 at N50 10; error bars: ± 1 sd of the per-seed ratios`);
+    refNote(box, `${analytic ? 'dotted: shear-lag ratio; ' : ''}${continuum ? 'dash-dot: plane-stress continuum ratio (calibrated adhesion); ' : ''}diamond: the paper's ~3.6 at N50 10; error bars: ± 1 sd of the per-seed ratios`);
   }
 
   // E0 and the offset/aligned ratio against the fitting window (the definition study of
@@ -1136,6 +1154,10 @@
       if (Number.isFinite(r.shear_lag_ratio[i])) {
         rt.push([xs, xs.map(() => r.shear_lag_ratio[i])]);
         rs.push({ label: 'shear-lag', stroke: '#000000', width: 1, dash: [2, 4], points: { show: false } });
+      }
+      if (Array.isArray(r.continuum_ratio) && Number.isFinite(r.continuum_ratio[i])) {
+        rt.push([xs, xs.map(() => r.continuum_ratio[i])]);
+        rs.push({ label: 'continuum', stroke: '#000000', width: 1, dash: CONTINUUM_DASH, points: { show: false } });
       }
     }
     // E0 against the window
