@@ -1,8 +1,11 @@
 //! `fraglam packing-constants`: E, nu and G of the bonded PVB packing by virtual small-strain
 //! tests (`engine::scenario::elastic_probe`), over several packing seeds, as JSON on stdout,
-//! with the first-order shear-lag MTCT moduli (`analysis::shear_lag`) those constants give.
+//! with the first-order shear-lag MTCT moduli (`analysis::shear_lag`) those constants give and
+//! the plane-stress continuum reference (`analysis::shear_lag::continuum`, calibrated adhesion,
+//! rigid glass, measured E and G): the limit the DEM converges to under PVB refinement.
 
 use clap::Args;
+use fraglam::analysis::shear_lag::continuum::{self, Cell, DEFAULT_NY};
 use fraglam::analysis::shear_lag::{shear_lag_modulus_mpa, ShearLagInputs};
 use fraglam::engine::scenario::elastic_probe::{self, ProbeOptions};
 use fraglam::input::Cracks;
@@ -78,7 +81,8 @@ pub fn main(a: ProbeArgs) -> Result<(), String> {
 }
 
 /// Shear-lag MTCT initial moduli (default MTCT geometry) against N50, with the interlayer
-/// modulus `e` and shear modulus `g` measured, and with G = E / 3 (incompressible PVB).
+/// modulus `e` and shear modulus `g` measured, and with G = E / 3 (incompressible PVB); and the
+/// continuum reference with the measured pair (calibrated adhesion's interface, Table 2).
 fn shear_lag_table(e: f64, g: f64) -> Result<serde_json::Value, String> {
     let mut rows = Vec::new();
     for n50 in [10.0, 45.0, 80.0, 115.0, 150.0] {
@@ -98,6 +102,25 @@ fn shear_lag_table(e: f64, g: f64) -> Result<serde_json::Value, String> {
                 );
             }
         }
+        let inp = ShearLagInputs::from_plan(&plan, e, true);
+        let solve = |cracks| {
+            let cell = Cell {
+                fragment_mm: inp.fragment_mm,
+                interlayer_mm: inp.interlayer_mm,
+                young_mpa: e,
+                shear_mpa: g,
+                interface_kn_n_mm3: plan.interface.kn_n_mm3,
+                interface_ks_n_mm3: plan.interface.ks_n_mm3,
+                gap_mm: 0.0,
+                cracks,
+            };
+            continuum::solve(&cell, DEFAULT_NY).modulus_mpa
+        };
+        let (al, of) = (solve(Cracks::Aligned), solve(Cracks::Offset));
+        row.insert(
+            "continuum".into(),
+            json!({"g_mpa": g, "aligned_mpa": al, "offset_mpa": of, "ratio": of / al}),
+        );
         rows.push(serde_json::Value::Object(row));
     }
     Ok(serde_json::Value::Array(rows))
