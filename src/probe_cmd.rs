@@ -5,7 +5,7 @@
 //! rigid glass, measured E and G): the limit the DEM converges to under PVB refinement.
 
 use clap::Args;
-use fraglam::analysis::shear_lag::continuum::{self, Cell, DEFAULT_NY};
+use fraglam::analysis::shear_lag::continuum::{self, DEFAULT_NY};
 use fraglam::analysis::shear_lag::{shear_lag_modulus_mpa, ShearLagInputs};
 use fraglam::engine::scenario::elastic_probe::{self, ProbeOptions};
 use fraglam::input::Cracks;
@@ -102,21 +102,8 @@ fn shear_lag_table(e: f64, g: f64) -> Result<serde_json::Value, String> {
                 );
             }
         }
-        let inp = ShearLagInputs::from_plan(&plan, e, true);
-        let solve = |cracks| {
-            let cell = Cell {
-                fragment_mm: inp.fragment_mm,
-                interlayer_mm: inp.interlayer_mm,
-                young_mpa: e,
-                shear_mpa: g,
-                interface_kn_n_mm3: plan.interface.kn_n_mm3,
-                interface_ks_n_mm3: plan.interface.ks_n_mm3,
-                gap_mm: 0.0,
-                cracks,
-            };
-            continuum::solve(&cell, DEFAULT_NY).modulus_mpa
-        };
-        let (al, of) = (solve(Cracks::Aligned), solve(Cracks::Offset));
+        let c = continuum::reference_for(&plan, e, g, DEFAULT_NY);
+        let (al, of) = (c.aligned_mpa, c.offset_mpa);
         row.insert(
             "continuum".into(),
             json!({"g_mpa": g, "aligned_mpa": al, "offset_mpa": of, "ratio": of / al}),

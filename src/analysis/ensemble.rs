@@ -283,17 +283,10 @@ mod tests {
 
     #[test]
     fn pooled_spread_uses_every_member_at_their_confidence_limit() {
-        use crate::analysis::measurement::{normalise_conditions, Columns};
-        let c = normalise_conditions(&serde_json::json!({"test": "mtct", "n50": 20})).unwrap();
-        let cols = Columns {
-            kind: MeasuredKind::Curve,
-            x_name: "displacement_mm".into(),
-            y_name: "force_n".into(),
-            x: vec![0.5, 1.0, 1.5],
-            y: vec![1.0, 2.0, 3.0],
-            sd: Some(vec![0.1; 3]),
-        };
-        let m = Measurement::new("m", c, cols, None).unwrap();
+        let m = crate::analysis::measurement::test_curve(
+            "m",
+            &serde_json::json!({"test": "mtct", "n50": 20}),
+        );
         let st = |vals: &[f64]| ModelStats {
             mean: vec![0.0; 3],
             sd: vec![0.0; 3],

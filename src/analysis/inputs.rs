@@ -135,21 +135,12 @@ pub fn apply(info: &InputInfo, m: &Measurement, factor: f64) -> Result<Measureme
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::measurement::{normalise_conditions, Columns, MeasuredKind};
+    use crate::analysis::measurement::test_curve;
     use serde_json::json;
 
     #[test]
     fn applying_an_input_changes_only_that_field_of_the_plan() {
-        let c = normalise_conditions(&json!({"test": "mtct", "n50": 20})).unwrap();
-        let cols = Columns {
-            kind: MeasuredKind::Curve,
-            x_name: "displacement_mm".into(),
-            y_name: "force_n".into(),
-            x: vec![0.5, 1.0, 1.5],
-            y: vec![1.0, 2.0, 3.0],
-            sd: Some(vec![0.1; 3]),
-        };
-        let m = Measurement::new("m", c, cols, None).unwrap();
+        let m = test_curve("m", &json!({"test": "mtct", "n50": 20}));
         let p0 = m.plan(&[], 0).unwrap();
         for info in INPUTS {
             let p = apply(info, &m, 0.9).unwrap().plan(&[], 0).unwrap();
@@ -160,16 +151,7 @@ mod tests {
         // the nominal MTCT interlayer is the paper's 0.76 mm
         assert!((nominal(&INPUTS[0], &p0) - 0.76).abs() < 1e-12);
         // a UT film is not laminated: only the PVB modulus reaches it
-        let c = normalise_conditions(&json!({"test": "ut"})).unwrap();
-        let cols = Columns {
-            kind: MeasuredKind::Curve,
-            x_name: "displacement_mm".into(),
-            y_name: "force_n".into(),
-            x: vec![0.5, 1.0, 1.5],
-            y: vec![1.0, 2.0, 3.0],
-            sd: Some(vec![0.1; 3]),
-        };
-        let ut = Measurement::new("ut", c, cols, None).unwrap();
+        let ut = test_curve("ut", &json!({"test": "ut"}));
         for info in INPUTS {
             let a = apply(info, &ut, 0.9).unwrap();
             assert_eq!(a == ut, info.name != "pvb.emod_mpa", "{}", info.name);

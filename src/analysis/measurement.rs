@@ -933,6 +933,21 @@ pub fn parse_upload_json(v: &Value) -> Result<Measurement, MeasurementError> {
     Measurement::new(name, cond, cols, unc)
 }
 
+/// A three-point force-displacement curve (0.5 / 1 / 1.5 mm, sd 0.1 N) under `conditions`,
+/// for the other analysis modules' unit tests.
+#[cfg(test)]
+pub(crate) fn test_curve(name: &str, conditions: &Value) -> Measurement {
+    let cols = Columns {
+        kind: MeasuredKind::Curve,
+        x_name: "displacement_mm".into(),
+        y_name: "force_n".into(),
+        x: vec![0.5, 1.0, 1.5],
+        y: vec![1.0, 2.0, 3.0],
+        sd: Some(vec![0.1; 3]),
+    };
+    Measurement::new(name, normalise_conditions(conditions).unwrap(), cols, None).unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -99,6 +99,12 @@ pub fn mtct_continuum(plan: &Plan, ny: usize) -> Option<ContinuumReference> {
         return None;
     }
     let (e, g) = packing_constants_mpa(plan)?;
+    Some(reference_for(plan, e, g, ny))
+}
+
+/// The plane-stress reference of an MTCT plan for given PVB constants E and G, MPa (e.g. freshly
+/// probed ones, as `fraglam packing-constants` has), with the plan's Table 2 interface.
+pub fn reference_for(plan: &Plan, e: f64, g: f64, ny: usize) -> ContinuumReference {
     let inp = ShearLagInputs::from_plan(plan, e, true);
     let cell = |cracks| Cell {
         fragment_mm: inp.fragment_mm,
@@ -112,7 +118,7 @@ pub fn mtct_continuum(plan: &Plan, ny: usize) -> Option<ContinuumReference> {
     };
     let a = solve(&cell(Cracks::Aligned), ny).modulus_mpa;
     let o = solve(&cell(Cracks::Offset), ny).modulus_mpa;
-    Some(ContinuumReference {
+    ContinuumReference {
         aligned_mpa: a,
         offset_mpa: o,
         ratio: o / a,
@@ -121,7 +127,7 @@ pub fn mtct_continuum(plan: &Plan, ny: usize) -> Option<ContinuumReference> {
         interface_kn_n_mm3: plan.interface.kn_n_mm3,
         interface_ks_n_mm3: plan.interface.ks_n_mm3,
         ny,
-    })
+    }
 }
 
 /// Stiffness (8 x 8) and affine load (8) of a dx x dy plane-stress bilinear element, node order
