@@ -2,6 +2,7 @@
 //! without the server. Thin: the work is in the library (`fraglam::service`, `fraglam::engine`).
 
 mod bench;
+mod interface_probe_cmd;
 mod modulus_cmd;
 mod probe_cmd;
 
@@ -89,6 +90,8 @@ enum Cmd {
     PackingConstants(probe_cmd::ProbeArgs),
     /// Initial modulus of aligned/offset result curves against the fitting window.
     ModulusWindows(modulus_cmd::WindowArgs),
+    /// Effective traction-separation law of the bumpy and smooth interfaces by a virtual test.
+    InterfaceProbe(interface_probe_cmd::InterfaceProbeArgs),
 }
 
 /// Progress bar on stderr, and optionally a progress file (rewritten whole, via a rename, at
@@ -167,6 +170,7 @@ fn main() -> ExitCode {
         Cmd::Bench(a) => bench::main(a),
         Cmd::PackingConstants(a) => exit(probe_cmd::main(a)),
         Cmd::ModulusWindows(a) => exit(modulus_cmd::main(a)),
+        Cmd::InterfaceProbe(a) => exit(interface_probe_cmd::main(a)),
         Cmd::Run {
             spec,
             out,

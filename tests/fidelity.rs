@@ -188,14 +188,18 @@ fn pvb_force(w: &fraglam::engine::world::World) -> (f64, f64) {
 }
 
 /// Smooth wall, calibrated adhesion: a bonded strip lifted by delta carries kn b delta per unit
-/// face length, slid by delta ks b delta (Table 2, 53 and 30 N/mm^3), whatever the disk sizes and
-/// spacing; the bond areas sum to the face length x b. Shared nodes: the pin's stiffness.
+/// face length, slid by delta ks b delta (the wall's values per unit area, the bumpy Table 2
+/// interface homogenised: 53.94 and 63.2 N/mm^3), whatever the disk sizes and spacing; the bond
+/// areas sum to the face length x b. Shared nodes: the pin's stiffness.
 #[test]
 fn bonded_strip_on_a_smooth_wall_has_the_interface_stiffness_per_unit_length() {
     let b = 40.0;
     let delta = 1e-4;
+    let plan = parse_spec(&json!({"test": "mtct"})).expect("valid spec");
+    let [kn_wall, ks_wall, _, _] = fraglam::engine::scenario::glass_wall::wall_interface(&plan);
+    assert!((kn_wall - 53.94).abs() < 1e-9 && (ks_wall - 63.2).abs() < 1e-9);
     for (adhesion, kn, ks) in [
-        ("calibrated", 53.0, 30.0),
+        ("calibrated", kn_wall, ks_wall),
         ("shared_nodes", 8.0 / 0.76 / 0.01, 8.0 / 0.76 / 0.01),
     ] {
         let (mut w, len) = strip_on_wall(adhesion);
@@ -448,5 +452,88 @@ fn packing_constants_table_matches_a_fresh_probe() {
                 "{res}: {name} {fresh:.3} MPa measured, {table} in PACKING_CONSTANTS: update the table"
             );
         }
+    }
+}
+
+/// The virtual interface test (`engine::scenario::interface_probe`) on the smooth wall meets the
+/// closed form of its bonds (module header): mode I opening stiffness = the wall's kn, mode II
+/// contact-point slip stiffness = its ks, mode I energy to separation = the linear-brittle
+/// sigma^2 / (2 kn) (within 6 %: the moment of a bond adds to its normal stress, so it breaks a
+/// little below sigma^2 / (2 kn)). Paper resolution, seed 1: the probe specimen (8 x 0.76 mm,
+/// about 150 disks) is smaller than a coarse laminate; about 1 s.
+#[test]
+fn interface_probe_on_the_smooth_wall_meets_the_closed_form() {
+    use fraglam::engine::scenario::glass_wall::wall_interface;
+    use fraglam::engine::scenario::interface_probe::{run, Mode, ProbeOptions};
+    use fraglam::engine::scenario::laminate::GlassFace;
+    let plan = parse_spec(&json!({"test": "mtct", "seed": 1})).expect("valid spec");
+    let [kn, ks, ten, _] = wall_interface(&plan);
+    let opts = ProbeOptions::default();
+    let (r1, _) = run(&plan, GlassFace::Smooth, Mode::Normal, &opts).expect("probe runs");
+    let (r2, _) = run(&plan, GlassFace::Smooth, Mode::Shear, &opts).expect("probe runs");
+    assert!(
+        (r1.stiffness_n_mm3 / kn - 1.0).abs() < 0.01,
+        "mode I k {} vs kn {kn}",
+        r1.stiffness_n_mm3
+    );
+    assert!(
+        (r2.contact_stiffness_n_mm3 / ks - 1.0).abs() < 0.03,
+        "mode II k {} vs ks {ks}",
+        r2.contact_stiffness_n_mm3
+    );
+    let g = ten * ten / (2.0 * kn);
+    assert!(
+        (r1.energy_n_mm / g - 1.0).abs() < 0.06,
+        "mode I G {} vs {g}",
+        r1.energy_n_mm
+    );
+    assert!(
+        r1.debonded_fraction > 0.9,
+        "mode I separates ({})",
+        r1.debonded_fraction
+    );
+}
+
+/// The smooth wall's constants are the bumpy Table 2 interface homogenised by the probe
+/// (`glass_wall::HOMOGENISED`): on seeds 1-3 at paper resolution the smooth wall's mode I and
+/// mode II centre stiffnesses and mode II energy equal the bumpy row's within 5 % (the seed sd
+/// of the bumpy figures is 1-4 %). Fails if the packing, the bumpy interface or the wall change
+/// without a new homogenisation. About 5 s.
+#[test]
+fn smooth_wall_is_the_bumpy_interface_homogenised() {
+    use fraglam::engine::scenario::interface_probe::{run, Mode, ProbeOptions};
+    use fraglam::engine::scenario::laminate::GlassFace;
+    let opts = ProbeOptions::default();
+    let mean =
+        |face: GlassFace,
+         mode: Mode,
+         q: &dyn Fn(&fraglam::engine::scenario::interface_probe::Response) -> f64| {
+            let v: Vec<f64> = (1..=3)
+                .map(|seed| {
+                    let plan =
+                        parse_spec(&json!({"test": "mtct", "seed": seed})).expect("valid spec");
+                    q(&run(&plan, face, mode, &opts).expect("probe runs").0)
+                })
+                .collect();
+            v.iter().sum::<f64>() / 3.0
+        };
+    for (what, mode, q) in [
+        (
+            "mode I stiffness",
+            Mode::Normal,
+            (&|r: &fraglam::engine::scenario::interface_probe::Response| r.stiffness_n_mm3)
+                as &dyn Fn(&_) -> f64,
+        ),
+        ("mode II stiffness", Mode::Shear, &|r| r.stiffness_n_mm3),
+        ("mode II energy", Mode::Shear, &|r| r.energy_n_mm),
+    ] {
+        let (b, s) = (
+            mean(GlassFace::Bumpy, mode, q),
+            mean(GlassFace::Smooth, mode, q),
+        );
+        assert!(
+            (s / b - 1.0).abs() < 0.05,
+            "{what}: smooth {s} vs bumpy {b}"
+        );
     }
 }

@@ -15,7 +15,24 @@
 //!   A_k = L_k b,  R_bond = L_k / 2,  I_k = L_k^3 b / 12,
 //!
 //! so sum_k A_k = (x_b - x_a) b exactly and the interface stiffness and strength per unit area
-//! are the plan's values (Table 2 for calibrated adhesion), whatever the disk sizes.
+//! are the wall's values whatever the disk sizes.
+//!
+//! Wall values (calibrated adhesion, `HOMOGENISED`): the paper calibrated Table 2 (kn 53, ks
+//! 30 N/mm^3, 8 MPa, 6 MPa) on its bumpy row of glass disks, where a bond's area is 2 r_pvb b
+//! and the bonds are inclined; Table 2 per unit area of a flat face is a different, weaker
+//! interface (TCT 207-228 N instead of the bumpy row's 325 N). The wall therefore carries the
+//! bumpy Table 2 interface homogenised by the virtual interface test
+//! (`interface_probe.rs`, `fraglam interface-probe`): per unit area, the wall's kn, ks and
+//! tensile strength are those with which the smooth wall's probe response equals the bumpy
+//! row's in the three quantities the laminate tests depend on: the mode I opening stiffness
+//! and the mode II slip stiffness of the first-layer disk centres (the MTCT moduli), and the
+//! mode II energy to separation (the TCT debond, a lap-shear debond). In the probe's mode II a
+//! wall bond fails in tension (the first-layer disk rolls, and the moment of the bond,
+//! kn I theta, reaches the tensile strength at a shear traction of 2.4 MPa with Table 2), so the
+//! cohesion does not govern there and stays Table 2's, and one tensile strength sets both
+//! modes' energies: the mode I energy is then 1.7x the bumpy row's. In the TCT most wall bonds
+//! of the homogenised wall break in shear (the cohesion governs there; docs/fidelity.md,
+//! section 8).
 //!
 //! Anchor geometry: radius L_k / 2, centre (x_k, y_face - s L_k / 2) with s = +1 on the bottom
 //! sheet (PVB above the face) and -1 on the top. Then
@@ -118,7 +135,7 @@ pub fn tributary_lengths(xs: &[f64], xa: f64, xb: f64) -> Vec<f64> {
 
 /// Bond every first-layer disk among the PVB disks `first..first + count` to the face of the
 /// fragment under its centre, through a new anchor member of that fragment, on its tributary
-/// length: calibrated adhesion (Table 2 per unit area) or the shared-node pin, by the plan's
+/// length: calibrated adhesion (`wall_interface` per unit area) or the shared-node pin, by the plan's
 /// `adhesion` (module header). The anchors are appended after the last particle, massless;
 /// returns (face index, anchor) for each, so that with bonded glass (no rigid body) the caller
 /// can give them mass and tie them to the glass.
@@ -171,6 +188,41 @@ pub fn bond_first_layer(
         }
     }
     anchors
+}
+
+/// Factors on the plan's Table 2 values that give the smooth wall's adhesion per unit area:
+/// the bumpy Table 2 interface homogenised by probe `interface_probe` (module header).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Homogenised {
+    pub kn: f64,
+    pub ks: f64,
+    pub tensile_strength: f64,
+    pub cohesion: f64,
+}
+
+/// Homogenised from the bumpy Table 2 interface by probe `interface_probe` (`fraglam
+/// interface-probe`, paper resolution, glass disk radius 0.25 mm, 8 x 0.76 mm specimen at
+/// 20 mm/s, seeds 1-3, 2026-12-15): bumpy row mode I centre stiffness 53.94 +- 0.44 N/mm^3,
+/// mode II centre stiffness 21.66 +- 0.88 N/mm^3, mode II energy 0.396 +- 0.015 N/mm; the smooth
+/// wall meets the three with kn 53.94, ks 63.2 N/mm^3 and a tensile strength of 11.0 MPa
+/// (a fixed-point iteration of the probe on the wall's three values, converged to 0.1 %).
+pub const HOMOGENISED: Homogenised = Homogenised {
+    kn: 53.94 / 53.0,
+    ks: 63.2 / 30.0,
+    tensile_strength: 11.0 / 8.0,
+    cohesion: 1.0,
+};
+
+/// The smooth wall's calibrated adhesion per unit area: (kn, ks) in N/mm^3, (tensile strength,
+/// cohesion) in MPa, the plan's Table 2 values times `HOMOGENISED`.
+pub fn wall_interface(plan: &Plan) -> [f64; 4] {
+    let (s, h) = (&plan.interface, HOMOGENISED);
+    [
+        s.kn_n_mm3 * h.kn,
+        s.ks_n_mm3 * h.ks,
+        s.tensile_strength_mpa * h.tensile_strength,
+        s.cohesion_mpa * h.cohesion,
+    ]
 }
 
 /// Stiffness per unit area (N/mm^3) of the shared-node pin, normal and shear: E* / t_i over

@@ -4,7 +4,8 @@
 //! - PVB soft bond: kn = E* / (R1 + R2) (PFC deformability rule by analogy, `docs/physics.md`, Soft bond),
 //!   ks = kn / kratio, section R = min(R1, R2), A = 2 R t, I = (2/3) R^3 t;
 //! - glass-PVB parallel bond: Table 2 stiffness per area and strengths; on the smooth glass wall
-//!   the area is the PVB disk's tributary length along the face x t (`glass_wall.rs`);
+//!   the area is the PVB disk's tributary length along the face x t and the values per area are
+//!   the bumpy Table 2 interface homogenised (`glass_wall::wall_interface`);
 //! - glass-glass parallel bond: hexagonal-lattice stiffness (`docs/physics.md`, Hexagonal glass lattice) spread over A.
 
 use crate::engine::bond::{bond_section, soft_bond::SoftLaw, with_inverse, BondCore, BondExt};
@@ -122,8 +123,9 @@ fn adhesion_on_section(
     assemble(i, j, d, sec, props)
 }
 
-/// Glass-PVB adhesion bond on a smooth glass wall (`glass_wall.rs`): Table 2 stiffness and
-/// strengths on the section of the disk's tributary length `l` along the face, A = l t,
+/// Glass-PVB adhesion bond on a smooth glass wall (`glass_wall.rs`): the wall's stiffness and
+/// strengths per unit area (`glass_wall::wall_interface`, the bumpy Table 2 interface
+/// homogenised) on the section of the disk's tributary length `l` along the face, A = l t,
 /// R = l / 2, I = l^3 t / 12, at rest distance `d` between anchor and PVB centres.
 pub fn wall_adhesion_bond(
     plan: &Plan,
@@ -133,7 +135,17 @@ pub fn wall_adhesion_bond(
     d: f64,
     t: f64,
 ) -> (BondCore, BondExt) {
-    adhesion_on_section(plan, i, j, d, section(0.5 * l, 0.5 * l, t))
+    let [kn, ks, ten, coh] = super::glass_wall::wall_interface(plan);
+    let sec @ (_, area, inertia) = section(0.5 * l, 0.5 * l, t);
+    let props = Props {
+        kn_a: kn * area,
+        ks_a: ks * area,
+        kn_i: kn * inertia,
+        ten,
+        coh,
+        tan_phi: plan.interface.friction_angle_deg.to_radians().tan(),
+    };
+    assemble(i, j, d, sec, props)
 }
 
 /// Shared-node pin on a smooth glass wall (`glass_wall.rs`): an unbreakable hinge, stiffness per

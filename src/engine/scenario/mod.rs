@@ -4,6 +4,7 @@
 pub mod crack_layout;
 pub mod elastic_probe;
 pub mod glass_wall;
+pub mod interface_probe;
 pub mod laminate;
 pub mod materials;
 pub mod mtct;
