@@ -455,19 +455,25 @@ fn packing_constants_table_matches_a_fresh_probe() {
     }
 }
 
-/// The virtual interface test (`engine::scenario::interface_probe`) on the smooth wall meets the
-/// closed form of its bonds (module header): mode I opening stiffness = the wall's kn, mode II
-/// contact-point slip stiffness = its ks, mode I energy to separation = the linear-brittle
-/// sigma^2 / (2 kn) (within 6 %: the moment of a bond adds to its normal stress, so it breaks a
-/// little below sigma^2 / (2 kn)). Paper resolution, seed 1: the probe specimen (8 x 0.76 mm,
-/// about 150 disks) is smaller than a coarse laminate; about 1 s.
+/// The virtual interface test (`engine::scenario::interface_probe`) on a smooth wall with Table
+/// 2 per unit area (the plan's interface values divided by `HOMOGENISED`) meets the closed form
+/// of its bonds (module header): mode I opening stiffness = kn 53, mode II contact-point slip
+/// stiffness = ks 30 N/mm^3, mode I energy to separation = the linear-brittle 8^2 / (2 x 53) =
+/// 0.60 N/mm (within 6 %: the moment of a bond adds to its normal stress, so it breaks a little
+/// below it; measured -3.2 %). Paper resolution, seed 1: the probe specimen (8 x 0.76 mm, about
+/// 150 disks) is smaller than a coarse laminate; about 1 s.
 #[test]
 fn interface_probe_on_the_smooth_wall_meets_the_closed_form() {
-    use fraglam::engine::scenario::glass_wall::wall_interface;
+    use fraglam::engine::scenario::glass_wall::{wall_interface, HOMOGENISED};
     use fraglam::engine::scenario::interface_probe::{run, Mode, ProbeOptions};
     use fraglam::engine::scenario::laminate::GlassFace;
-    let plan = parse_spec(&json!({"test": "mtct", "seed": 1})).expect("valid spec");
-    let [kn, ks, ten, _] = wall_interface(&plan);
+    let h = HOMOGENISED;
+    let plan = parse_spec(&json!({"test": "mtct", "seed": 1, "interface": {
+        "kn_n_mm3": 53.0 / h.kn, "ks_n_mm3": 30.0 / h.ks,
+        "tensile_strength_mpa": 8.0 / h.tensile_strength, "cohesion_mpa": 6.0 / h.cohesion}}))
+    .expect("valid spec");
+    let [kn, ks, ten, coh] = wall_interface(&plan);
+    assert!((kn - 53.0).abs() + (ks - 30.0).abs() + (ten - 8.0).abs() + (coh - 6.0).abs() < 1e-9);
     let opts = ProbeOptions::default();
     let (r1, _) = run(&plan, GlassFace::Smooth, Mode::Normal, &opts).expect("probe runs");
     let (r2, _) = run(&plan, GlassFace::Smooth, Mode::Shear, &opts).expect("probe runs");
@@ -501,32 +507,30 @@ fn interface_probe_on_the_smooth_wall_meets_the_closed_form() {
 /// without a new homogenisation. About 5 s.
 #[test]
 fn smooth_wall_is_the_bumpy_interface_homogenised() {
-    use fraglam::engine::scenario::interface_probe::{run, Mode, ProbeOptions};
+    use fraglam::engine::scenario::interface_probe::{run, Mode, ProbeOptions, Response};
     use fraglam::engine::scenario::laminate::GlassFace;
+    fn stiffness(r: &Response) -> f64 {
+        r.stiffness_n_mm3
+    }
+    fn energy(r: &Response) -> f64 {
+        r.energy_n_mm
+    }
     let opts = ProbeOptions::default();
-    let mean =
-        |face: GlassFace,
-         mode: Mode,
-         q: &dyn Fn(&fraglam::engine::scenario::interface_probe::Response) -> f64| {
-            let v: Vec<f64> = (1..=3)
-                .map(|seed| {
-                    let plan =
-                        parse_spec(&json!({"test": "mtct", "seed": seed})).expect("valid spec");
-                    q(&run(&plan, face, mode, &opts).expect("probe runs").0)
-                })
-                .collect();
-            v.iter().sum::<f64>() / 3.0
-        };
-    for (what, mode, q) in [
-        (
-            "mode I stiffness",
-            Mode::Normal,
-            (&|r: &fraglam::engine::scenario::interface_probe::Response| r.stiffness_n_mm3)
-                as &dyn Fn(&_) -> f64,
-        ),
-        ("mode II stiffness", Mode::Shear, &|r| r.stiffness_n_mm3),
-        ("mode II energy", Mode::Shear, &|r| r.energy_n_mm),
-    ] {
+    let mean = |face: GlassFace, mode: Mode, q: fn(&Response) -> f64| {
+        let v: Vec<f64> = (1..=3)
+            .map(|seed| {
+                let plan = parse_spec(&json!({"test": "mtct", "seed": seed})).expect("valid spec");
+                q(&run(&plan, face, mode, &opts).expect("probe runs").0)
+            })
+            .collect();
+        v.iter().sum::<f64>() / 3.0
+    };
+    let checks: [(&str, Mode, fn(&Response) -> f64); 3] = [
+        ("mode I stiffness", Mode::Normal, stiffness),
+        ("mode II stiffness", Mode::Shear, stiffness),
+        ("mode II energy", Mode::Shear, energy),
+    ];
+    for (what, mode, q) in checks {
         let (b, s) = (
             mean(GlassFace::Bumpy, mode, q),
             mean(GlassFace::Smooth, mode, q),
