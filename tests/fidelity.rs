@@ -525,7 +525,8 @@ fn smooth_wall_is_the_bumpy_interface_homogenised() {
             .collect();
         v.iter().sum::<f64>() / 3.0
     };
-    let checks: [(&str, Mode, fn(&Response) -> f64); 3] = [
+    type Quantity = fn(&Response) -> f64;
+    let checks: [(&str, Mode, Quantity); 3] = [
         ("mode I stiffness", Mode::Normal, stiffness),
         ("mode II stiffness", Mode::Shear, stiffness),
         ("mode II energy", Mode::Shear, energy),
