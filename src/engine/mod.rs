@@ -19,7 +19,7 @@ pub use result::RunResult;
 pub use run::{run, MAX_STEPS};
 
 /// Version of the physics: part of every cache key. Bump the suffix when results change.
-pub const ENGINE_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+physics.4");
+pub const ENGINE_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+physics.5");
 
 /// Why a run did not produce a result.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

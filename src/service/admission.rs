@@ -135,13 +135,14 @@ pub fn estimate_dt_critical_s(plan: &Plan) -> f64 {
 /// The smooth glass wall (`interface.shape` smooth) bonds the first PVB layer on tributary
 /// areas and pins it for shared nodes, both stiffer against a PVB disk's mass than the bumpy
 /// row's bonds: measured stable steps against the bumpy interface's, `fraglam run` at 0.05 mm,
-/// 2026-12-15 (engine physics.4): calibrated 0.81 (coarse) and 0.68-0.83 (paper), shared nodes
-/// 0.23 (coarse) and 0.26 (paper). The factors take the low ends, so the estimate errs towards
-/// more steps.
+/// 2026-12-15 (engine physics.5, the homogenised wall): calibrated MTCT 0.64 / 0.79 (coarse
+/// N50 10 / 150) and 0.62 / 0.64 / 0.63 (paper N50 10 / 45 / 150), TCT 0.69 (paper); shared
+/// nodes 0.23 (coarse) and 0.27 (paper). The factors take the low ends, so the estimate errs
+/// towards more steps.
 fn smooth_wall_dt_factor(plan: &Plan) -> f64 {
     match (plan.test, plan.interface.shape, plan.adhesion) {
         (TestKind::Ut, ..) | (_, InterfaceShape::Bumpy, _) => 1.0,
-        (_, InterfaceShape::Smooth, Adhesion::Calibrated) => 0.68,
+        (_, InterfaceShape::Smooth, Adhesion::Calibrated) => 0.60,
         (_, InterfaceShape::Smooth, Adhesion::SharedNodes) => 0.21,
     }
 }
@@ -331,8 +332,8 @@ mod tests {
             json!({"test": "mtct", "resolution": "coarse", "displacement_mm": 0.05, "pvb": {"emod_mpa": 40}}),
         ));
         assert!(stiff.steps >= 49.0 && stiff.steps < 2.0 * 49.0, "{stiff:?}");
-        // the smooth wall's stiffer interface (measured 42 and 156 steps)
-        for (adhesion, measured) in [("calibrated", 42.0), ("shared_nodes", 156.0)] {
+        // the smooth wall's stiffer interface (measured 47 and 156 steps, engine physics.5)
+        for (adhesion, measured) in [("calibrated", 47.0), ("shared_nodes", 156.0)] {
             let e = estimate(&plan(json!({"test": "mtct", "resolution": "coarse",
                 "displacement_mm": 0.05, "adhesion": adhesion, "interface": {"shape": "smooth"}})));
             assert!(
@@ -381,7 +382,7 @@ mod tests {
             (
                 json!({"test": "mtct", "resolution": "coarse", "crack_positions_mm": coarse,
                     "interface": {"shape": "smooth"}}),
-                5.870e-6,
+                5.424e-6,
                 0.75,
             ),
         ] {
