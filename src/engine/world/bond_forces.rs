@@ -113,6 +113,57 @@ impl BlockGroups {
     }
 }
 
+/// One law's bonds: their records and states.
+type Records<'a> = (&'a [BondCore], &'a mut [BondExt], &'a mut [u8]);
+
+/// The AVX2 driver of the soft and parallel bonds (`bond_simd.rs`), one law's bonds at a time.
+/// Per block of `BLOCK` bonds, first every group of four in one vector (`four`: the mask of
+/// the lanes in their elastic branch; the groups are independent, so their square roots and
+/// divisions overlap), then the scatter in bond order: each lane done by the vector is added,
+/// every other bond that takes part (`active`) is done by the scalar law (`one`). Bond b's law
+/// reads and writes bond b only and the particles' positions and velocities, which no kernel
+/// changes, so the split into two passes and the choice of lanes change no bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn blocks_avx2<A, F, O>(
+    p: &mut Split,
+    acc: &mut RunAcc,
+    out: &mut Broken,
+    (core, ext, state): Records,
+    active: A,
+    four: F,
+    mut one: O,
+) where
+    A: Fn(u8) -> bool,
+    F: Fn(&Split, &[BondCore], &[BondExt], &[u8], &mut bond_simd::Lanes) -> u32,
+    O: FnMut(&mut Split, &mut RunAcc, &mut Broken, &BondCore, &mut BondExt, &mut u8, &Centre),
+{
+    let n = core.len().min(ext.len()).min(state.len());
+    let mut lanes: [bond_simd::Lanes; GROUPS] = Default::default();
+    for b0 in (0..n).step_by(BLOCK) {
+        let groups = groups(b0, n);
+        for (g, l) in lanes.iter_mut().take(groups.len()).enumerate() {
+            let (a, z) = groups.of(g);
+            four(p, &core[a..z], &ext[a..z], &state[a..z], l);
+        }
+        for (g, l) in lanes.iter().take(groups.len()).enumerate() {
+            let (a, z) = groups.of(g);
+            for (k, b) in (a..z).enumerate() {
+                let c = &core[b];
+                let (i, j) = (c.i as usize, c.j as usize);
+                if l.done & (1 << k) != 0 {
+                    ext[b].fs = l.fs[k];
+                    acc.add(p, i, j, l.fxj[k], l.fyj[k], l.tqj[k], l.tqi[k]);
+                } else if active(state[b]) {
+                    let g = Centre::of(p, i, j);
+                    one(p, acc, out, c, &mut ext[b], &mut state[b], &g);
+                }
+            }
+        }
+    }
+}
+
 impl World {
     /// All bond forces of this step, added onto the force arrays: the AVX2 kernels where the
     /// CPU has them (`bond_simd.rs`, the same bits), else the scalar ones.
@@ -175,12 +226,7 @@ impl World {
         out.count
     }
 
-    /// `soft_bond_forces` four bonds at a time: per block of `BLOCK` bonds, first every group of
-    /// four intact bonds in their elastic branch in one vector (`bond_simd::soft4`; the groups
-    /// are independent, so their square roots and divisions overlap), then the scatter in bond
-    /// order, with every other group bond by bond by the scalar law. Bond b's law reads and
-    /// writes bond b only and the particles' positions and velocities, which no kernel changes,
-    /// so the split into two passes changes no bit.
+    /// `soft_bond_forces` four bonds at a time (`bond_simd::soft4` through `blocks_avx2`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn soft_bond_forces_avx2(&mut self, acc: &mut RunAcc) -> u64 {
@@ -200,40 +246,16 @@ impl World {
             freed: &mut self.freed,
             count: 0,
         };
-        let mut lanes: [bond_simd::Lanes; GROUPS] = Default::default();
-        let mut fast = [false; GROUPS];
-        for b0 in soft.clone().step_by(BLOCK) {
-            let groups = groups(b0, soft.end);
-            for (g, (l, f)) in lanes
-                .iter_mut()
-                .zip(&mut fast)
-                .take(groups.len())
-                .enumerate()
-            {
-                let (a, z) = groups.of(g);
-                let intact = state[a..z].iter().all(|&s| s == bond::INTACT);
-                *f = intact && bond_simd::soft4(&p, &core[a..z], &ext[a..z], dt, &law, l);
-            }
-            for (g, (l, &f)) in lanes.iter().zip(&fast).take(groups.len()).enumerate() {
-                let (a, z) = groups.of(g);
-                if f {
-                    for (k, b) in (a..z).enumerate() {
-                        let c = &core[b];
-                        ext[b].fs = l.fs[k];
-                        let (i, j) = (c.i as usize, c.j as usize);
-                        acc.apply(&mut p, i, j, &l.kin(k), l.t[k], l.fs[k], l.m[k]);
-                    }
-                    continue;
-                }
-                for b in a..z {
-                    if bond::carries_load(state[b]) {
-                        let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
-                        let g = Centre::of(&p, c.i as usize, c.j as usize);
-                        soft_one(&mut p, acc, &mut out, c, e, st, &g, dt, &law);
-                    }
-                }
-            }
-        }
+        let r = soft.clone();
+        blocks_avx2(
+            &mut p,
+            acc,
+            &mut out,
+            (&core[r.clone()], &mut ext[r.clone()], &mut state[r]),
+            bond::carries_load,
+            |p, c, e, st, l| bond_simd::soft4(p, c, e, st, dt, &law, l),
+            |p, acc, out, c, e, st, g| soft_one(p, acc, out, c, e, st, g, dt, &law),
+        );
         out.count
     }
 
@@ -268,8 +290,8 @@ impl World {
         out.count
     }
 
-    /// `parallel_bond_forces` four bonds at a time (`bond_simd::parallel4`), in the two passes
-    /// of `soft_bond_forces_avx2`; every group with a broken or failing bond bond by bond.
+    /// `parallel_bond_forces` four bonds at a time (`bond_simd::parallel4` through
+    /// `blocks_avx2`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn parallel_bond_forces_avx2(&mut self, acc: &mut RunAcc) -> u64 {
@@ -287,40 +309,16 @@ impl World {
             freed: &mut self.freed,
             count: 0,
         };
-        let mut lanes: [bond_simd::Lanes; GROUPS] = Default::default();
-        let mut fast = [false; GROUPS];
-        for b0 in parallel.clone().step_by(BLOCK) {
-            let groups = groups(b0, parallel.end);
-            for (g, (l, f)) in lanes
-                .iter_mut()
-                .zip(&mut fast)
-                .take(groups.len())
-                .enumerate()
-            {
-                let (a, z) = groups.of(g);
-                let intact = state[a..z].iter().all(|&s| s == bond::INTACT);
-                *f = intact && bond_simd::parallel4(&p, &core[a..z], &ext[a..z], dt, mcf, l);
-            }
-            for (g, (l, &f)) in lanes.iter().zip(&fast).take(groups.len()).enumerate() {
-                let (a, z) = groups.of(g);
-                if f {
-                    for (k, b) in (a..z).enumerate() {
-                        let c = &core[b];
-                        ext[b].fs = l.fs[k];
-                        let (i, j) = (c.i as usize, c.j as usize);
-                        acc.apply(&mut p, i, j, &l.kin(k), l.t[k], l.fs[k], l.m[k]);
-                    }
-                    continue;
-                }
-                for b in a..z {
-                    if state[b] == bond::INTACT {
-                        let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
-                        let g = Centre::of(&p, c.i as usize, c.j as usize);
-                        parallel_one(&mut p, acc, &mut out, c, e, st, &g, dt, mcf);
-                    }
-                }
-            }
-        }
+        let r = parallel.clone();
+        blocks_avx2(
+            &mut p,
+            acc,
+            &mut out,
+            (&core[r.clone()], &mut ext[r.clone()], &mut state[r]),
+            |st| st == bond::INTACT,
+            |p, c, e, st, l| bond_simd::parallel4(p, c, e, st, dt, mcf, l),
+            |p, acc, out, c, e, st, g| parallel_one(p, acc, out, c, e, st, g, dt, mcf),
+        );
         out.count
     }
 

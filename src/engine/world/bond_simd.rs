@@ -1,19 +1,23 @@
-//! Four bonds per AVX2 vector: the pair kinematics (`kinematics.rs`) and the elastic branch of
+//! Four bonds per AVX2 vector: the pair kinematics (`kinematics.rs`), the elastic branch of
 //! the soft bond (`docs/physics.md`, Soft bond) and of the parallel bond (`docs/physics.md`,
-//! Parallel bond), lane by lane the very operations of the scalar code in the same order:
+//! Parallel bond), and the pair forces of the scatter (`kinematics::RunAcc::apply`), lane by
+//! lane the very operations of the scalar code in the same order:
 //!
 //!   d = max(sqrt(dx dx + dy dy), 1e-12),  n = (dx, dy) (1 / d),  l_i = d a_i,  l_j = d - l_i,
 //!   v_t = -dv_x n_y + dv_y n_x,  dus = v_t dt,  theta = th_j - th_i,
 //!   soft:     T = kn A un (+ h),  M = kn I theta,  fs -= ks A dus  (secant factor D = 1),
-//!   parallel: T = kn A un,        M = kn I theta,  fs -= ks A dus.
+//!   parallel: T = kn A un,        M = kn I theta,  fs -= ks A dus,
+//!   F_j = (-T n_x - fs n_y, -T n_y + fs n_x),  tq_j = -l_j fs - M,  tq_i = -l_i fs + M.
 //!
 //! IEEE add, sub, mul, div and sqrt are correctly rounded in every lane, so with no fused
 //! multiply-add (none is enabled here, and Rust never contracts) and no reassociation each lane
-//! gives the bits of the scalar kernel. A block of four is returned to the scalar kernel
-//! (`None`) whenever a lane leaves the elastic branch: a soft bond at or past its peak, any
-//! failure, an index out of range. The scalar kernel then redoes the four bonds from scratch,
-//! so the branchy, rare paths exist once. The forces are scattered by the caller in bond order
-//! (`RunAcc`), as in the scalar kernel.
+//! gives the bits of the scalar kernel. A lane is returned to the scalar kernel (its bit in the
+//! returned mask clear) whenever it leaves the elastic branch: a bond not intact, a soft bond
+//! at or past its peak, any failure; a whole group of four when a record is missing or an index
+//! is out of range. The scalar kernel then redoes that bond from scratch, so the branchy, rare
+//! paths exist once, and the other lanes of the group keep their vector results (each bond's
+//! law reads and writes its own records only). The forces are scattered by the caller in bond
+//! order (`RunAcc::add`), as in the scalar kernel.
 //!
 //! The bond records are read in place (`BondCore` 4 words, `BondExt` 13 words apart, both
 //! `repr(C)`), two neighbouring fields at a time by 16-byte loads and a transpose; the particle
@@ -22,37 +26,22 @@
 use std::arch::x86_64::*;
 use std::mem::{offset_of, size_of};
 
-use super::kinematics::{PairKin, Split};
+use super::kinematics::Split;
 use crate::engine::bond::soft_bond::SoftLaw;
 use crate::engine::bond::{BondCore, BondExt};
 
-/// The four lanes' results: geometry for the scatter and the law's tension, shear force (the
-/// bond's new incremental shear force) and moment.
+/// The four lanes' results: the forces of the scatter and the bond's new incremental shear
+/// force, valid in the lanes whose bit is set in `done`.
 #[derive(Default)]
 pub(super) struct Lanes {
-    nx: [f64; 4],
-    ny: [f64; 4],
-    li: [f64; 4],
-    lj: [f64; 4],
-    pub t: [f64; 4],
+    /// Force on j, N; torque on j and on i, N mm.
+    pub fxj: [f64; 4],
+    pub fyj: [f64; 4],
+    pub tqj: [f64; 4],
+    pub tqi: [f64; 4],
     pub fs: [f64; 4],
-    pub m: [f64; 4],
-}
-
-impl Lanes {
-    /// Lane `l`'s geometry in the form `RunAcc::apply` takes (it reads the normal and arms).
-    #[inline(always)]
-    pub fn kin(&self, l: usize) -> PairKin {
-        PairKin {
-            nx: self.nx[l],
-            ny: self.ny[l],
-            d: 0.0,
-            li: self.li[l],
-            lj: self.lj[l],
-            dus: 0.0,
-            theta: 0.0,
-        }
-    }
+    /// Lane l is done when bit l is set; the scalar kernel takes the others.
+    pub done: u32,
 }
 
 /// Word offsets of the fields read from a bond's records.
@@ -216,41 +205,76 @@ fn geometry(s: &Split, b: &Block, arm_i: __m256d, dt: f64) -> Geo {
     }
 }
 
-/// Store the lanes; true (the block is done) unless a lane left the elastic branch.
+/// Lanes of a group whose bond is intact (`bond::INTACT` = 0), as a mask of four bits; none for
+/// a short group.
+#[inline(always)]
+fn intact(state: &[u8]) -> u32 {
+    match state.get(..4) {
+        Some(s) => s
+            .iter()
+            .enumerate()
+            .fold(0, |m, (l, &st)| m | (u32::from(st == 0) << l)),
+        None => 0,
+    }
+}
+
+/// Store the pair forces of the lanes in the elastic branch (`RunAcc::apply`'s operations) and
+/// return them as the mask `out.done`: the intact lanes that did not `exit`.
 #[target_feature(enable = "avx2")]
 #[inline]
 #[allow(clippy::too_many_arguments)]
-fn finish(out: &mut Lanes, exit: __m256d, g: &Geo, t: __m256d, fs: __m256d, m: __m256d) -> bool {
-    if _mm256_movemask_pd(exit) != 0 {
-        return false;
+fn finish(
+    out: &mut Lanes,
+    intact: u32,
+    exit: __m256d,
+    g: &Geo,
+    t: __m256d,
+    fs: __m256d,
+    m: __m256d,
+) -> u32 {
+    let done = intact & !(_mm256_movemask_pd(exit) as u32) & 0xF;
+    out.done = done;
+    if done == 0 {
+        return 0;
     }
+    let neg = |a| _mm256_xor_pd(a, _mm256_set1_pd(-0.0));
+    let nt = neg(t);
+    let fxj = _mm256_sub_pd(_mm256_mul_pd(nt, g.nx), _mm256_mul_pd(fs, g.ny));
+    let fyj = _mm256_add_pd(_mm256_mul_pd(nt, g.ny), _mm256_mul_pd(fs, g.nx));
+    let tqj = _mm256_sub_pd(_mm256_mul_pd(neg(g.lj), fs), m);
+    let tqi = _mm256_add_pd(_mm256_mul_pd(neg(g.li), fs), m);
     // SAFETY: each store writes the 4 f64 of one `[f64; 4]`
     unsafe {
-        _mm256_storeu_pd(out.nx.as_mut_ptr(), g.nx);
-        _mm256_storeu_pd(out.ny.as_mut_ptr(), g.ny);
-        _mm256_storeu_pd(out.li.as_mut_ptr(), g.li);
-        _mm256_storeu_pd(out.lj.as_mut_ptr(), g.lj);
-        _mm256_storeu_pd(out.t.as_mut_ptr(), t);
+        _mm256_storeu_pd(out.fxj.as_mut_ptr(), fxj);
+        _mm256_storeu_pd(out.fyj.as_mut_ptr(), fyj);
+        _mm256_storeu_pd(out.tqj.as_mut_ptr(), tqj);
+        _mm256_storeu_pd(out.tqi.as_mut_ptr(), tqi);
         _mm256_storeu_pd(out.fs.as_mut_ptr(), fs);
-        _mm256_storeu_pd(out.m.as_mut_ptr(), m);
     }
-    true
+    done
 }
 
-/// Four intact soft bonds `core[..4]` in their elastic branch (`soft_bond::update` with D = 1):
-/// true with the results in `out`, false if the block needs the scalar kernel. Nothing of the
-/// bonds is changed: the caller stores the new shear forces.
+/// The soft bonds `core[..4]` (states `state[..4]`) in their elastic branch
+/// (`soft_bond::update` with D = 1): the mask of the lanes done, with their results in `out`;
+/// the other lanes need the scalar kernel. Nothing of the bonds is changed: the caller stores
+/// the new shear forces.
 #[target_feature(enable = "avx2")]
 pub(super) fn soft4(
     s: &Split,
     core: &[BondCore],
     ext: &[BondExt],
+    state: &[u8],
     dt: f64,
     law: &SoftLaw,
     out: &mut Lanes,
-) -> bool {
+) -> u32 {
+    out.done = 0;
+    let intact = intact(state);
+    if intact == 0 {
+        return 0;
+    }
     let Some(b) = Block::new(core, ext, s.x.len()) else {
-        return false;
+        return 0;
     };
     let (par_t, arm_i) = b.ext2(PAR_T);
     let g = geometry(s, &b, arm_i, dt);
@@ -279,22 +303,29 @@ pub(super) fn soft4(
     let sig = _mm256_min_pd(_mm256_mul_pd(t, inv_area), ten);
     let tau_c = _mm256_sub_pd(coh, _mm256_mul_pd(sig, tan_phi));
     let shear = _mm256_cmp_pd::<_CMP_GE_OQ>(tau, tau_c);
-    finish(out, _mm256_or_pd(peak, shear), &g, t, fs, m)
+    finish(out, intact, _mm256_or_pd(peak, shear), &g, t, fs, m)
 }
 
-/// Four intact parallel bonds `core[..4]` (`parallel_bond::update`): true with the results in
-/// `out`, false if one of them fails (the scalar kernel then breaks it).
+/// The parallel bonds `core[..4]` (states `state[..4]`, `parallel_bond::update`): the mask of
+/// the intact lanes that hold, with their results in `out`; the scalar kernel breaks the
+/// failing ones.
 #[target_feature(enable = "avx2")]
 pub(super) fn parallel4(
     s: &Split,
     core: &[BondCore],
     ext: &[BondExt],
+    state: &[u8],
     dt: f64,
     mcf: f64,
     out: &mut Lanes,
-) -> bool {
+) -> u32 {
+    out.done = 0;
+    let intact = intact(state);
+    if intact == 0 {
+        return 0;
+    }
     let Some(b) = Block::new(core, ext, s.x.len()) else {
-        return false;
+        return 0;
     };
     let (_, arm_i) = b.ext2(PAR_T);
     let g = geometry(s, &b, arm_i, dt);
@@ -317,5 +348,5 @@ pub(super) fn parallel4(
         _mm256_cmp_pd::<_CMP_GE_OQ>(sigma, ten),
         _mm256_cmp_pd::<_CMP_GE_OQ>(tau, tau_c),
     );
-    finish(out, exit, &g, t, fs, m)
+    finish(out, intact, exit, &g, t, fs, m)
 }

@@ -232,6 +232,25 @@ impl RunAcc {
         fs: f64,
         m: f64,
     ) {
+        let fxj = -t * k.nx - fs * k.ny;
+        let fyj = -t * k.ny + fs * k.nx;
+        self.add(s, i, j, fxj, fyj, -k.lj * fs - m, -k.li * fs + m);
+    }
+
+    /// Add force (fxj, fyj) and torque `tqj` on j, the opposite force and torque `tqi` on i
+    /// (the scatter of `apply` once its forces are known, e.g. from `bond_simd.rs`).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn add(
+        &mut self,
+        s: &mut Split,
+        i: usize,
+        j: usize,
+        fxj: f64,
+        fyj: f64,
+        tqj: f64,
+        tqi: f64,
+    ) {
         if i != self.i {
             self.flush(s);
             *self = RunAcc {
@@ -241,14 +260,12 @@ impl RunAcc {
                 torque: s.tq[i],
             };
         }
-        let fxj = -t * k.nx - fs * k.ny;
-        let fyj = -t * k.ny + fs * k.nx;
         s.fx[j] += fxj;
         s.fy[j] += fyj;
         self.fx -= fxj;
         self.fy -= fyj;
-        s.tq[j] += -k.lj * fs - m;
-        self.torque += -k.li * fs + m;
+        s.tq[j] += tqj;
+        self.torque += tqi;
     }
 }
 
