@@ -83,36 +83,6 @@ fn parallel_one(
 /// Groups of four bonds per block of `BLOCK` in the AVX2 kernels.
 const GROUPS: usize = BLOCK / 4;
 
-/// The groups of four bonds of the block starting at bond `b0` of a range ending at `end` (the
-/// last group may be short).
-#[derive(Clone, Copy)]
-struct BlockGroups {
-    b0: usize,
-    b1: usize,
-}
-
-#[inline(always)]
-fn groups(b0: usize, end: usize) -> BlockGroups {
-    BlockGroups {
-        b0,
-        b1: (b0 + BLOCK).min(end),
-    }
-}
-
-impl BlockGroups {
-    #[inline(always)]
-    fn len(&self) -> usize {
-        (self.b1 - self.b0).div_ceil(4)
-    }
-
-    /// Bond range of group `g`.
-    #[inline(always)]
-    fn of(&self, g: usize) -> (usize, usize) {
-        let a = self.b0 + 4 * g;
-        (a, (a + 4).min(self.b1))
-    }
-}
-
 /// One law's bonds: their records and states.
 type Records<'a> = (&'a [BondCore], &'a mut [BondExt], &'a mut [u8]);
 
@@ -140,27 +110,42 @@ fn blocks_avx2<A, F, O>(
     O: FnMut(&mut Split, &mut RunAcc, &mut Broken, &BondCore, &mut BondExt, &mut u8, &Centre),
 {
     let n = core.len().min(ext.len()).min(state.len());
+    let (core, ext, state) = (&core[..n], &mut ext[..n], &mut state[..n]);
     let mut lanes: [bond_simd::Lanes; GROUPS] = Default::default();
-    for b0 in (0..n).step_by(BLOCK) {
-        let groups = groups(b0, n);
-        for (g, l) in lanes.iter_mut().take(groups.len()).enumerate() {
-            let (a, z) = groups.of(g);
+    let mut b0 = 0;
+    while b0 < n {
+        let b1 = (b0 + BLOCK).min(n);
+        let groups = (b1 - b0).div_ceil(4);
+        for (g, l) in lanes[..groups].iter_mut().enumerate() {
+            let (a, z) = (b0 + 4 * g, (b0 + 4 * g + 4).min(b1));
             four(p, &core[a..z], &ext[a..z], &state[a..z], l);
         }
-        for (g, l) in lanes.iter().take(groups.len()).enumerate() {
-            let (a, z) = groups.of(g);
-            for (k, b) in (a..z).enumerate() {
-                let c = &core[b];
+        for (g, l) in lanes[..groups].iter().enumerate() {
+            let (a, z) = (b0 + 4 * g, (b0 + 4 * g + 4).min(b1));
+            let (cs, es, ss) = (&core[a..z], &mut ext[a..z], &mut state[a..z]);
+            if l.done == 0xF {
+                // the common case: four lanes from the vector, no per-lane test
+                let (cs, es) = (&cs[..4], &mut es[..4]);
+                for k in 0..4 {
+                    let c = &cs[k];
+                    es[k].fs = l.fs[k];
+                    let (i, j) = (c.i as usize, c.j as usize);
+                    acc.add(p, i, j, l.fxj[k], l.fyj[k], l.tqj[k], l.tqi[k]);
+                }
+                continue;
+            }
+            for (k, ((c, e), st)) in cs.iter().zip(es.iter_mut()).zip(ss.iter_mut()).enumerate() {
                 let (i, j) = (c.i as usize, c.j as usize);
                 if l.done & (1 << k) != 0 {
-                    ext[b].fs = l.fs[k];
+                    e.fs = l.fs[k];
                     acc.add(p, i, j, l.fxj[k], l.fyj[k], l.tqj[k], l.tqi[k]);
-                } else if active(state[b]) {
+                } else if active(*st) {
                     let g = Centre::of(p, i, j);
-                    one(p, acc, out, c, &mut ext[b], &mut state[b], &g);
+                    one(p, acc, out, c, e, st, &g);
                 }
             }
         }
+        b0 = b1;
     }
 }
 

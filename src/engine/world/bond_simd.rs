@@ -82,11 +82,14 @@ impl Block {
     fn new(core: &[BondCore], ext: &[BondExt], n: usize) -> Option<Block> {
         let (c, _) = (core.get(..4)?, ext.get(..4)?);
         let mut ij = [0i32; 8];
+        let mut inside = n <= i32::MAX as usize;
         for (l, b) in c.iter().enumerate() {
-            if b.i as usize >= n || b.j as usize >= n || n > i32::MAX as usize {
-                return None;
-            }
+            // one branch for the four (the indices are nearly always in range)
+            inside &= (b.i as usize) < n && (b.j as usize) < n;
             (ij[l], ij[4 + l]) = (b.i as i32, b.j as i32);
+        }
+        if !inside {
+            return None;
         }
         // SAFETY: plain loads of two 16-byte halves of a local array
         let (i, j) = unsafe {
@@ -209,7 +212,9 @@ fn geometry(s: &Split, b: &Block, arm_i: __m256d, dt: f64) -> Geo {
 /// a short group.
 #[inline(always)]
 fn intact(state: &[u8]) -> u32 {
-    match state.get(..4) {
+    match state.first_chunk::<4>() {
+        // nearly always: all four intact, one 32-bit test
+        Some(s) if u32::from_ne_bytes(*s) == 0 => 0xF,
         Some(s) => s
             .iter()
             .enumerate()
