@@ -15,8 +15,9 @@ pub mod scenario;
 pub mod world;
 
 pub use observe::{Recorder, Silent};
+pub use packing::cache::PackingCache;
 pub use result::RunResult;
-pub use run::{run, MAX_STEPS};
+pub use run::{run, run_with, MAX_STEPS};
 
 /// Version of the physics: part of every cache key. Bump the suffix when results change.
 pub const ENGINE_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+physics.4");
