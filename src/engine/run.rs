@@ -18,6 +18,7 @@ use super::world::World;
 use super::{EngineError, Recorder, ENGINE_VERSION};
 use crate::engine::config::Plan;
 use crate::engine::metrics;
+use crate::engine::packing::cache::PackingCache;
 use std::time::Instant;
 
 /// Largest number of steps a run may take.
@@ -28,8 +29,19 @@ const OVERSAMPLE: usize = 4;
 
 /// Run one simulation.
 pub fn run(plan: &Plan, rec: &mut dyn Recorder) -> Result<RunResult, EngineError> {
+    run_with(plan, rec, &PackingCache::disabled())
+}
+
+/// `run`, with the PVB packing taken from (or stored in) the caller's `packings`: the same
+/// result bit for bit (`packing/cache.rs`), without re-packing for runs that share a packing
+/// (the candidates and seeds of an ensemble, a sweep's adhesion variants).
+pub fn run_with(
+    plan: &Plan,
+    rec: &mut dyn Recorder,
+    packings: &PackingCache,
+) -> Result<RunResult, EngineError> {
     let t_setup = Instant::now();
-    let mut s = set_up(plan, rec)?;
+    let mut s = set_up(plan, rec, packings)?;
     let setup_time_s = t_setup.elapsed().as_secs_f64();
     let t_loop = Instant::now();
     let loaded = load(plan, &mut s, rec)?;
@@ -61,8 +73,8 @@ fn cancelled(rec: &dyn Recorder) -> Result<(), EngineError> {
 }
 
 /// Build the specimen, set the effects up, fix the time step and start the loading.
-fn set_up(plan: &Plan, rec: &dyn Recorder) -> Result<SetUp, EngineError> {
-    let sp = scenario::build(plan, &|| rec.cancelled())?;
+fn set_up(plan: &Plan, rec: &dyn Recorder, packings: &PackingCache) -> Result<SetUp, EngineError> {
+    let sp = scenario::build_cached(plan, packings, &|| rec.cancelled())?;
     cancelled(rec)?;
     let (mut w, measure) = (sp.world, sp.measure);
     let mut fx = effects::build_effects(&plan.effects);

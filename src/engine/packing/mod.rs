@@ -1,5 +1,7 @@
 //! Particle packings: regular hexagonal blocks for glass (`hex.rs`) and seeded expansive
-//! (radius-growth) packings for PVB (`expansive.rs`).
+//! (radius-growth) packings for PVB (`expansive.rs`), and a caller-owned memo of the latter
+//! (`cache.rs`).
 
+pub mod cache;
 pub mod expansive;
 pub mod hex;

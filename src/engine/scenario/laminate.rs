@@ -49,6 +49,7 @@ use super::materials::{self, BOND_GAP};
 use super::Specimen;
 use crate::engine::config::{Adhesion, GlassModel, InterfaceShape, Plan};
 use crate::engine::contact::neighbor::Grid;
+use crate::engine::packing::cache::PackingCache;
 use crate::engine::packing::{expansive, hex};
 use crate::engine::world::{Body, BondClass, Kinematics, Law, Material, World, NO_BODY, NO_SHEET};
 use crate::engine::EngineError;
@@ -91,14 +92,16 @@ pub fn default_face(plan: &Plan) -> GlassFace {
     }
 }
 
-/// Build the laminate with cracks at `cracks[sheet]` (x positions, mm; sheet 0 bottom, 1 top).
-/// `cancelled` is polled during the PVB packing (the long part of the set-up).
+/// Build the laminate with cracks at `cracks[sheet]` (x positions, mm; sheet 0 bottom, 1 top),
+/// the PVB packing taken from (or stored in) `packings`. `cancelled` is polled during the PVB
+/// packing (the long part of the set-up).
 pub fn build(
     plan: &Plan,
     cracks: [Vec<f64>; 2],
+    packings: &PackingCache,
     cancelled: &dyn Fn() -> bool,
 ) -> Result<Specimen, EngineError> {
-    build_with(plan, cracks, default_face(plan), cancelled)
+    build_with(plan, cracks, default_face(plan), packings, cancelled)
 }
 
 /// `build` with a chosen interface shape (`Smooth` needs rigid glass; with bonded glass the
@@ -107,6 +110,7 @@ pub fn build_with(
     plan: &Plan,
     cracks: [Vec<f64>; 2],
     face: GlassFace,
+    packings: &PackingCache,
     cancelled: &dyn Fn() -> bool,
 ) -> Result<Specimen, EngineError> {
     let smooth = face == GlassFace::Smooth;
@@ -119,7 +123,7 @@ pub fn build_with(
     w.damping = plan.damping;
     let glass = glass_sheets(plan, &mut w, &cracks, smooth);
     let n_glass = w.particles.len();
-    let porosity = pack_pvb(plan, &mut w, &glass.obstacles, smooth, cancelled)?;
+    let porosity = pack_pvb(plan, &mut w, &glass.obstacles, smooth, packings, cancelled)?;
     if cancelled() {
         return Err(EngineError::Cancelled);
     }
@@ -337,12 +341,15 @@ pub fn glass_disk_count(plan: &Plan, cracks: &[Vec<f64>; 2], face: GlassFace) ->
 }
 
 /// Pack the PVB between the two flat faces (smooth) or between the interface rows (bumpy: the
-/// glass disks are fixed obstacles) and add the disks; returns the achieved porosity.
+/// glass disks are fixed obstacles) and add the disks; returns the achieved porosity. The
+/// packing depends only on the domain, its obstacles, the radii, the porosity and the seed, all
+/// in the key of `packings` (`packing/cache.rs`).
 fn pack_pvb(
     plan: &Plan,
     w: &mut World,
     obstacles: &[(f64, f64, f64)],
     smooth: bool,
+    packings: &PackingCache,
     cancelled: &dyn Fn() -> bool,
 ) -> Result<f64, EngineError> {
     let (len, ti, t) = (plan.length_mm, plan.interlayer_mm, plan.width_mm);
@@ -364,15 +371,16 @@ fn pack_pvb(
         area: len * (y1 - y0) - glass_in_band,
         obstacles,
     };
-    let pk = expansive::pack(
-        &dom,
-        plan.sizes.pvb_r_min_mm,
-        plan.sizes.pvb_r_max_mm,
-        plan.pvb.porosity,
-        plan.seed,
-        cancelled,
-    )
-    .ok_or(EngineError::Cancelled)?;
+    let pk = packings
+        .pack(
+            &dom,
+            plan.sizes.pvb_r_min_mm,
+            plan.sizes.pvb_r_max_mm,
+            plan.pvb.porosity,
+            plan.seed,
+            cancelled,
+        )
+        .ok_or(EngineError::Cancelled)?;
     for k in 0..pk.x.len() {
         let (m, i) = materials::disk_mass(pk.r[k], plan.pvb.density_kg_m3, plan.mass_scale, t);
         w.particles.push(

@@ -12,6 +12,7 @@ pub mod tct;
 pub mod ut;
 
 use crate::engine::config::{Plan, TestKind};
+use crate::engine::packing::cache::PackingCache;
 use crate::engine::world::World;
 use crate::engine::EngineError;
 
@@ -68,9 +69,20 @@ pub struct Specimen {
 /// Build the specimen of a plan. `cancelled` is polled during the long parts of the set-up
 /// (packing sweeps); a cancelled build returns `EngineError::Cancelled`.
 pub fn build(plan: &Plan, cancelled: &dyn Fn() -> bool) -> Result<Specimen, EngineError> {
+    build_cached(plan, &PackingCache::disabled(), cancelled)
+}
+
+/// `build`, with the laminates' PVB packing taken from (or stored in) `packings`: the same
+/// specimen bit for bit (`packing/cache.rs`: the key is every input of the packing). The UT
+/// strip, whose packing is a small part of its cost, packs afresh.
+pub fn build_cached(
+    plan: &Plan,
+    packings: &PackingCache,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Specimen, EngineError> {
     match plan.test {
         TestKind::Ut => ut::build(plan, cancelled),
-        TestKind::Tct => tct::build(plan, cancelled),
-        TestKind::Mtct => mtct::build(plan, cancelled),
+        TestKind::Tct => tct::build(plan, packings, cancelled),
+        TestKind::Mtct => mtct::build(plan, packings, cancelled),
     }
 }

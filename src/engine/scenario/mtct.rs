@@ -4,6 +4,7 @@
 
 use super::{crack_layout, laminate, Specimen};
 use crate::engine::config::Plan;
+use crate::engine::packing::cache::PackingCache;
 use crate::engine::EngineError;
 
 /// Crack positions (mm from the left end) of the bottom and top sheets.
@@ -11,6 +12,10 @@ pub fn crack_positions(plan: &Plan) -> [Vec<f64>; 2] {
     crack_layout::of_plan(plan)
 }
 
-pub fn build(plan: &Plan, cancelled: &dyn Fn() -> bool) -> Result<Specimen, EngineError> {
-    laminate::build(plan, crack_positions(plan), cancelled)
+pub fn build(
+    plan: &Plan,
+    packings: &PackingCache,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Specimen, EngineError> {
+    laminate::build(plan, crack_positions(plan), packings, cancelled)
 }

@@ -4,9 +4,14 @@
 
 use super::{laminate, Specimen};
 use crate::engine::config::Plan;
+use crate::engine::packing::cache::PackingCache;
 use crate::engine::EngineError;
 
-pub fn build(plan: &Plan, cancelled: &dyn Fn() -> bool) -> Result<Specimen, EngineError> {
+pub fn build(
+    plan: &Plan,
+    packings: &PackingCache,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Specimen, EngineError> {
     let c = plan.crack_x_mm;
-    laminate::build(plan, [vec![c], vec![c]], cancelled)
+    laminate::build(plan, [vec![c], vec![c]], packings, cancelled)
 }
