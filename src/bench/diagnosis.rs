@@ -14,7 +14,7 @@
 use clap::Args;
 use fraglam::analysis::diagnose::{diagnose, DiagnoseOptions};
 use fraglam::analysis::measurement::{normalise_conditions, Columns, MeasuredKind, Measurement};
-use fraglam::engine::{RunResult, Silent};
+use fraglam::engine::{PackingCache, RunResult, Silent};
 use fraglam::input::{parse_spec, Plan};
 use serde_json::{json, Value};
 use std::collections::HashMap;
@@ -39,6 +39,10 @@ pub struct DiagnosisArgs {
     /// Write the diagnosis JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Pack every run afresh instead of sharing packings between runs (the set-up before
+    /// set-up reuse, for a before/after comparison in one binary; same results).
+    #[arg(long)]
+    pub no_reuse: bool,
 }
 
 /// What the engine did for the diagnosis (runs that missed the cache).
@@ -76,13 +80,18 @@ impl Normal {
     }
 }
 
-fn synthetic(cond: &Value, seed: u64, disp: f64) -> Result<Measurement, String> {
+fn synthetic(
+    cond: &Value,
+    seed: u64,
+    disp: f64,
+    packings: &PackingCache,
+) -> Result<Measurement, String> {
     let mut spec = cond.clone();
     spec["seed"] = json!(seed);
     spec["snapshots"] = json!(0);
     spec["effects"] = json!([{"name": "edge_debond", "length_mm": 2.0}]);
     let plan = parse_spec(&spec).map_err(|e| e.to_string())?;
-    let r = fraglam::engine::run(&plan, &mut Silent).map_err(|e| e.to_string())?;
+    let r = fraglam::engine::run_with(&plan, &mut Silent, packings).map_err(|e| e.to_string())?;
     let (xs, fs) = (&r.curve.displacement_mm, &r.curve.force_n);
     let peak = fs.iter().cloned().fold(0.0, f64::max);
     let mut rng = Normal(seed);
@@ -118,6 +127,13 @@ pub fn diagnosis_cmd(a: &DiagnosisArgs) -> Result<(), String> {
     } else {
         ("paper", 20.0)
     };
+    // one packing per (seed, crack layout, resolution): every candidate and probe of a
+    // measurement and seed shares it (`packing/cache.rs`)
+    let packings = if a.no_reuse {
+        PackingCache::disabled()
+    } else {
+        PackingCache::default()
+    };
     let t0 = Instant::now();
     let ms = pool.install(|| -> Result<Vec<Measurement>, String> {
         [10.0, 20.0, 40.0]
@@ -126,7 +142,7 @@ pub fn diagnosis_cmd(a: &DiagnosisArgs) -> Result<(), String> {
             .map(|(k, &n50)| {
                 let c =
                     json!({"test": "mtct", "n50": n50, "resolution": res, "displacement_mm": disp});
-                synthetic(&c, 5001 + k as u64, disp)
+                synthetic(&c, 5001 + k as u64, disp, &packings)
             })
             .collect()
     })?;
@@ -139,7 +155,7 @@ pub fn diagnosis_cmd(a: &DiagnosisArgs) -> Result<(), String> {
         if let Some(r) = cache.lock().unwrap().get(&key) {
             return Ok(r.clone());
         }
-        let r = fraglam::engine::run(p, &mut Silent).map_err(|e| e.to_string())?;
+        let r = fraglam::engine::run_with(p, &mut Silent, &packings).map_err(|e| e.to_string())?;
         work.lock().unwrap().add(&r);
         cache.lock().unwrap().insert(key, r.clone());
         Ok(r)
@@ -162,27 +178,31 @@ pub fn diagnosis_cmd(a: &DiagnosisArgs) -> Result<(), String> {
     let wall = t1.elapsed().as_secs_f64();
     let over: usize = d.candidates.iter().map(|c| c.over_budget).sum();
     println!(
-        "diagnosis: {res} MTCT x3 to {disp} mm, {} candidates, {} seeds, {} threads: {wall:.0} s wall ({} runs, {} probes, {over} trials over the step budget of {} steps); machine: {}",
+        "diagnosis: {res} MTCT x3 to {disp} mm, {} candidates, {} seeds, {} threads: {wall:.0} s wall ({} runs, {} probes, {over} trials over the step budget of {} steps); machine: {}, {}",
         d.candidates.len() + d.inputs.len(),
         a.seeds,
         a.threads,
         d.simulations,
         d.probes,
         d.step_budget,
-        super::machine()
+        super::machine(),
+        super::kernels()
     );
     let w = work.into_inner().unwrap();
     println!(
-        "engine work: {} runs missed the cache, {:.3} G particle-steps (steps x particles summed over them), {:.0} s of set-up; at 46 M particle-steps/s (2 idle cores) {:.0} s of stepping",
+        "engine work: {} runs missed the cache, {:.3} G particle-steps (steps x particles summed over them), {:.0} s of set-up ({} PVB packings built, {} reused, measurements included); at 46 M particle-steps/s (2 idle cores) {:.0} s of stepping",
         w.runs,
         w.particle_steps / 1e9,
         w.setup_s,
+        packings.built(),
+        packings.reused(),
         w.particle_steps / 46e6
     );
     println!("verdict ({:?}): {}", d.verdict_kind, d.verdict);
     if let Some(p) = &a.json {
         let v = json!({"wall_s": wall, "measurements_s": t_meas, "engine_runs": w.runs,
-            "particle_steps": w.particle_steps, "setup_s": w.setup_s, "resolution": res, "displacement_mm": disp,
+            "particle_steps": w.particle_steps, "setup_s": w.setup_s, "packings_built": packings.built(),
+            "packings_reused": packings.reused(), "resolution": res, "displacement_mm": disp,
             "seeds": a.seeds, "threads": a.threads, "machine": super::machine(), "diagnosis": d});
         std::fs::write(
             p,

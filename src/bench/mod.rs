@@ -98,6 +98,10 @@ pub struct AllArgs {
     /// Also run the rotational strip variant.
     #[arg(long)]
     pub rotational: bool,
+    /// Pack every sweep case afresh instead of sharing packings between cases (the set-up
+    /// before set-up reuse, for a before/after comparison in one binary; same results).
+    #[arg(long)]
+    pub no_reuse: bool,
     /// Write the table as JSON here as well.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -170,6 +174,16 @@ pub fn machine() -> String {
     format!("{model}, {cores} cores, {}", std::env::consts::OS)
 }
 
+/// Whether the engine's AVX2 kernels run on this CPU: the runtime dispatch of the world
+/// (`World::set_simd`, on by default wherever the CPU reports AVX2), asked of an empty world.
+pub fn kernels() -> &'static str {
+    if fraglam::engine::world::World::new(1.0).set_simd(true) {
+        "AVX2 kernels on"
+    } else {
+        "AVX2 kernels off (scalar)"
+    }
+}
+
 /// Current UTC time as ISO 8601 (civil-from-days, H. Hinnant's algorithm).
 pub fn now_utc() -> String {
     let secs = std::time::SystemTime::now()
@@ -197,6 +211,17 @@ pub fn now_utc() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn kernels_follow_the_cpu() {
+        #[cfg(target_arch = "x86_64")]
+        assert_eq!(
+            kernels() == "AVX2 kernels on",
+            std::arch::is_x86_feature_detected!("avx2")
+        );
+        #[cfg(not(target_arch = "x86_64"))]
+        assert_eq!(kernels(), "AVX2 kernels off (scalar)");
+    }
 
     #[test]
     fn utc_date_format() {

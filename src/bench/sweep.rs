@@ -5,7 +5,7 @@
 //! change of initial modulus and plateau stress shows whether the quasi-static answer moved).
 
 use clap::Args;
-use fraglam::engine::{self, RunResult, Silent};
+use fraglam::engine::{self, PackingCache, RunResult, Silent};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::time::Instant;
@@ -53,12 +53,18 @@ impl CaseRun {
     }
 }
 
-/// Run one spec JSON silently.
+/// Run one spec JSON silently (packing afresh).
 pub fn run_spec(label: &str, spec: Value) -> Result<CaseRun, String> {
+    run_spec_with(label, spec, &PackingCache::disabled())
+}
+
+/// `run_spec` with the PVB packing from (or into) `packings` (the same result bit for bit).
+pub fn run_spec_with(label: &str, spec: Value, packings: &PackingCache) -> Result<CaseRun, String> {
     let plan =
         fraglam::input::parse_spec(&spec).map_err(|e| format!("{label}: spec {spec}: {e}"))?;
     let (t, cpu0) = (Instant::now(), super::strip::thread_cpu_s());
-    let result = engine::run(&plan, &mut Silent).map_err(|e| format!("{label}: {e}"))?;
+    let result =
+        engine::run_with(&plan, &mut Silent, packings).map_err(|e| format!("{label}: {e}"))?;
     Ok(CaseRun {
         label: label.to_string(),
         spec,
@@ -120,11 +126,15 @@ pub struct SweepRun {
     /// Packing seeds per case.
     pub seeds: u64,
     pub wall_s: f64,
+    /// PVB packings built (the rest were reused: the adhesion variants of a crack layout and
+    /// seed share one).
+    pub packings_built: u64,
 }
 
 /// Run the sweep (`seeds` packing seeds per case) across cases on a rayon pool of `threads`
-/// threads.
-pub fn sweep(quick: bool, threads: usize, seeds: u64) -> Result<SweepRun, String> {
+/// threads, sharing packings between cases (`reuse`; off: every case packs afresh, the figure
+/// before set-up reuse).
+pub fn sweep(quick: bool, threads: usize, seeds: u64, reuse: bool) -> Result<SweepRun, String> {
     let specs = sweep_specs(quick, seeds);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.max(1))
@@ -137,12 +147,18 @@ pub fn sweep(quick: bool, threads: usize, seeds: u64) -> Result<SweepRun, String
     let mut order: Vec<usize> = (0..specs.len()).collect();
     let key = |s: &Value| (s["adhesion"] == "shared_nodes", s["cracks"] == "aligned");
     order.sort_by_key(|&k| key(&specs[k].1));
+    // the calibrated cases run first, so their shared-node twins find the packing stored
+    let packings = if reuse {
+        PackingCache::new(specs.len())
+    } else {
+        PackingCache::disabled()
+    };
     let t = Instant::now();
     let done: Result<Vec<(usize, CaseRun)>, String> = pool.install(|| {
         order
             .into_iter()
             .par_bridge()
-            .map(|k| run_spec(&specs[k].0, specs[k].1.clone()).map(|c| (k, c)))
+            .map(|k| run_spec_with(&specs[k].0, specs[k].1.clone(), &packings).map(|c| (k, c)))
             .collect()
     });
     let mut done = done?;
@@ -152,6 +168,7 @@ pub fn sweep(quick: bool, threads: usize, seeds: u64) -> Result<SweepRun, String
         threads: threads.max(1),
         seeds: seeds.max(1),
         wall_s: t.elapsed().as_secs_f64(),
+        packings_built: packings.built(),
     })
 }
 
@@ -219,10 +236,12 @@ pub fn convergence(a: &ConvergenceArgs) -> Result<Vec<ConvergenceRow>, String> {
         .num_threads(a.threads.max(1))
         .build()
         .map_err(|e| format!("thread pool: {e}"))?;
+    // the three runs differ in time step and masses only: one packing serves them
+    let packings = PackingCache::new(1);
     let runs: Result<Vec<CaseRun>, String> = pool.install(|| {
         specs
             .into_par_iter()
-            .map(|(l, s)| run_spec(&l, s))
+            .map(|(l, s)| run_spec_with(&l, s, &packings))
             .collect()
     });
     let runs = runs?;

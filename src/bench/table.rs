@@ -121,9 +121,18 @@ fn sweep_line(s: &sweep::SweepRun, quick: bool) -> Line {
         .sum();
     let np: Vec<usize> = s.cases.iter().map(|c| c.particles()).collect();
     let nb: Vec<u64> = s.cases.iter().map(|c| c.bonds()).collect();
+    let setup_s: f64 = s
+        .cases
+        .iter()
+        .map(|c| c.result.diagnostics.setup_time_s)
+        .sum();
     println!(
-        "\nsweep cases ({} threads, {} seed(s) per case, {:.1} s wall):",
-        s.threads, s.seeds, s.wall_s
+        "\nsweep cases ({} threads, {} seed(s) per case, {:.1} s wall; {} of {} PVB packings built, {setup_s:.1} s of set-up in all):",
+        s.threads,
+        s.seeds,
+        s.wall_s,
+        s.packings_built,
+        s.cases.len()
     );
     let sub: Vec<Line> = s.cases.iter().map(|c| case_line(&c.label, c)).collect();
     print(&sub);
@@ -139,6 +148,11 @@ fn sweep_line(s: &sweep::SweepRun, quick: bool) -> Line {
     } else {
         "one seed per case".to_string()
     };
+    let note = format!(
+        "{note}; {} PVB packings for {} runs, {setup_s:.1} s set-up",
+        s.packings_built,
+        s.cases.len()
+    );
     Line {
         scenario: format!(
             "MTCT sweep {cases} cases x {} seed(s) ({})",
@@ -177,7 +191,11 @@ pub fn all(a: &AllArgs) -> Result<(), String> {
         if a.quick { " --quick" } else { "" },
         super::machine()
     );
-    println!("# engine {}", fraglam::engine::ENGINE_VERSION);
+    println!(
+        "# engine {}, {}",
+        fraglam::engine::ENGINE_VERSION,
+        super::kernels()
+    );
     let mut lines = Vec::new();
     let mut variants = vec![StripVariant::Spring];
     if a.rotational {
@@ -231,11 +249,15 @@ pub fn all(a: &AllArgs) -> Result<(), String> {
             counts.push(a.seeds);
         }
         for seeds in counts {
-            let s = sweep::sweep(a.quick, a.threads, seeds)?;
+            let s = sweep::sweep(a.quick, a.threads, seeds, !a.no_reuse)?;
             lines.push(sweep_line(&s, a.quick));
         }
     }
-    println!("\n# fraglam bench — {} — {started}", super::machine());
+    println!(
+        "\n# fraglam bench — {}, {} — {started}",
+        super::machine(),
+        super::kernels()
+    );
     print(&lines);
     if a.convergence {
         let ca = ConvergenceArgs {
@@ -250,7 +272,7 @@ pub fn all(a: &AllArgs) -> Result<(), String> {
         sweep::print_convergence(&rows);
     }
     if let Some(p) = &a.json {
-        let v = json!({"machine": super::machine(), "date": started, "engine": fraglam::engine::ENGINE_VERSION, "quick": a.quick, "lines": lines});
+        let v = json!({"machine": super::machine(), "kernels": super::kernels(), "date": started, "engine": fraglam::engine::ENGINE_VERSION, "quick": a.quick, "lines": lines});
         let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
         std::fs::write(p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
     }
