@@ -13,6 +13,7 @@ use super::analysis_jobs;
 use super::job_types::JobKind;
 use super::store::{cache_key, Claimed, Finish};
 use super::AppState;
+use crate::engine::PackingCache;
 use crate::input::parse_spec;
 use serde_json::Value;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -79,8 +80,15 @@ pub fn start(state: &AppState, n: usize) -> Workers {
     Workers { threads }
 }
 
+/// Packings a worker keeps between its jobs (a diagnosis needs about 3 model + 8 control seeds
+/// x its measurements x 2 resolutions; repeated studies and sweeps of one specimen reuse them).
+const WORKER_PACKINGS: usize = 64;
+
 fn worker_loop(state: AppState) {
     let opts = state.options().clone();
+    // this worker's packings, shared by every simulation of its jobs (bit-identical results,
+    // `packing/cache.rs`); bounded in count and disks, dropped with the thread
+    let packings = Arc::new(PackingCache::new(WORKER_PACKINGS));
     while !state.shutting_down() {
         let seen = state.wake_generation();
         match state
@@ -93,7 +101,7 @@ fn worker_loop(state: AppState) {
                     state.notify(e.id);
                 }
                 match claimed {
-                    Some(job) => run_job(&state, job),
+                    Some(job) => run_job(&state, job, &packings),
                     None if expired.is_empty() => state.wait_for_work(seen, IDLE_POLL),
                     None => {}
                 }
@@ -106,13 +114,14 @@ fn worker_loop(state: AppState) {
     }
 }
 
-fn run_job(state: &AppState, job: Claimed) {
+fn run_job(state: &AppState, job: Claimed, packings: &Arc<PackingCache>) {
     let cancel = Arc::new(AtomicBool::new(false));
     state.running().insert(job.id, cancel.clone());
     state.notify(job.id);
     tracing::info!(job = job.id, kind = ?job.kind, attempt = job.attempts, "job started");
     let t0 = Instant::now();
-    let mut ctx = JobContext::new(state.clone(), job.id, cancel.clone());
+    let mut ctx =
+        JobContext::new(state.clone(), job.id, cancel.clone()).with_packings(packings.clone());
     let outcome = match (serde_json::from_str::<Value>(&job.payload), &job.kind) {
         (Err(e), _) => Err(format!("stored payload is not JSON: {e}")),
         (Ok(_), Err(word)) => Err(format!("unknown job kind `{word}`")),

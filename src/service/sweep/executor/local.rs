@@ -1,7 +1,8 @@
 //! The local executor: tasks on a pool of `threads` worker threads of this process.
 
 use super::{Control, Event, Hooks, Task};
-use crate::engine::{self, EngineError, Recorder, RunResult};
+use crate::engine::packing::cache::DEFAULT_CAPACITY;
+use crate::engine::{self, EngineError, PackingCache, Recorder, RunResult};
 use rayon::prelude::*;
 
 /// A task's recorder: progress to the hooks, cancellation from them.
@@ -24,8 +25,11 @@ impl Recorder for Rec<'_, '_> {
     }
 }
 
-/// Run every task on `threads` threads; outcomes in task order.
+/// Run every task on `threads` threads; outcomes in task order. The tasks share PVB packings
+/// (one per crack layout and seed, e.g. a sweep's adhesion or material variants: the same
+/// results bit for bit, `packing/cache.rs`), kept for this call only.
 pub fn run_plans(tasks: &[Task], threads: usize, hooks: &Hooks) -> Vec<Result<RunResult, String>> {
+    let packings = PackingCache::new(tasks.len().min(DEFAULT_CAPACITY));
     let pool = match rayon::ThreadPoolBuilder::new()
         .num_threads(threads.max(1))
         .build()
@@ -44,9 +48,11 @@ pub fn run_plans(tasks: &[Task], threads: usize, hooks: &Hooks) -> Vec<Result<Ru
                 let outcome = if (hooks.control)() != Control::Continue {
                     Err("cancelled".to_string())
                 } else {
-                    engine::run(&t.plan, &mut Rec { task: k, hooks }).map_err(|e| match e {
-                        EngineError::Cancelled => "cancelled".to_string(),
-                        e => e.to_string(),
+                    engine::run_with(&t.plan, &mut Rec { task: k, hooks }, &packings).map_err(|e| {
+                        match e {
+                            EngineError::Cancelled => "cancelled".to_string(),
+                            e => e.to_string(),
+                        }
                     })
                 };
                 (hooks.on_event)(Event::Finished {
