@@ -4,7 +4,7 @@
 //! cancelled or the server stops, and reports progress as simulations done / planned. The
 //! analysis itself is `crate::analysis::{compare, diagnose}`.
 
-use super::context::{run_cached, JobContext};
+use super::context::{run_cached_with, JobContext};
 use super::records::{load, ModelDoc, MEASUREMENT, MODEL};
 use super::store::Store;
 use super::validation::study_record::load_study;
@@ -112,7 +112,7 @@ fn simulator(ctx: &JobContext) -> impl Fn(&Plan) -> Result<RunResult, String> + 
         if ctx.cancelled() {
             return Err("cancelled".into());
         }
-        run_cached(ctx.store(), plan, &mut CancelOnly(ctx)).map(|r| r.0)
+        run_cached_with(ctx.store(), plan, &mut CancelOnly(ctx), ctx.packings()).map(|r| r.0)
     }
 }
 

@@ -5,7 +5,7 @@
 
 use super::store::{cache_key, Store};
 use super::AppState;
-use crate::engine::{self, EngineError, Recorder, RunResult};
+use crate::engine::{self, EngineError, PackingCache, Recorder, RunResult};
 use crate::input::Plan;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -22,11 +22,22 @@ pub fn run_cached(
     plan: &Plan,
     rec: &mut dyn Recorder,
 ) -> Result<(RunResult, bool), String> {
+    run_cached_with(store, plan, rec, &PackingCache::disabled())
+}
+
+/// `run_cached`, a missed result built with the PVB packing from (or into) `packings` (the
+/// same result bit for bit, `engine::packing::cache`).
+pub fn run_cached_with(
+    store: &Store,
+    plan: &Plan,
+    rec: &mut dyn Recorder,
+    packings: &PackingCache,
+) -> Result<(RunResult, bool), String> {
     let key = cache_key(plan);
     if let Some(r) = store.cached_result(&key).map_err(|e| e.to_string())? {
         return Ok((r, true));
     }
-    let res = engine::run(plan, rec).map_err(|e| match e {
+    let res = engine::run_with(plan, rec, packings).map_err(|e| match e {
         EngineError::Cancelled => "cancelled".to_string(),
         e => e.to_string(),
     })?;
@@ -45,6 +56,8 @@ pub struct JobContext {
     pub result_key: Option<String>,
     /// Whether the (last) result came from the cache.
     pub reused: bool,
+    /// The worker's PVB packings (`with_packings`; none kept by default).
+    packings: Arc<PackingCache>,
 }
 
 impl JobContext {
@@ -57,7 +70,19 @@ impl JobContext {
             last_write: None,
             result_key: None,
             reused: false,
+            packings: Arc::new(PackingCache::disabled()),
         }
+    }
+
+    /// The same context, its simulations sharing the worker's `packings`.
+    pub fn with_packings(mut self, packings: Arc<PackingCache>) -> JobContext {
+        self.packings = packings;
+        self
+    }
+
+    /// The packings this job's simulations share.
+    pub fn packings(&self) -> &PackingCache {
+        &self.packings
     }
 
     pub fn state(&self) -> &AppState {
@@ -100,9 +125,9 @@ impl JobContext {
 
     /// One simulation through the cache, its progress mapped onto `[lo, hi]` of the job's.
     pub fn run_cached(&mut self, plan: &Plan, lo: f64, hi: f64) -> Result<RunResult, String> {
-        let state = self.state.clone();
+        let (state, packings) = (self.state.clone(), self.packings.clone());
         let mut span = Span { ctx: self, lo, hi };
-        let (res, reused) = run_cached(state.store(), plan, &mut span)?;
+        let (res, reused) = run_cached_with(state.store(), plan, &mut span, &packings)?;
         self.reused = reused;
         if reused {
             let c = &res.curve;
