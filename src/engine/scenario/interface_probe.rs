@@ -39,6 +39,7 @@
 use super::laminate::{self, GlassFace};
 use crate::engine::bond;
 use crate::engine::config::Plan;
+use crate::engine::packing::cache::PackingCache;
 use crate::engine::world::{BondClass, Kinematics, Material, World};
 use crate::engine::EngineError;
 use serde::Serialize;
@@ -199,7 +200,13 @@ pub fn build(plan: &Plan, face: GlassFace, opts: &ProbeOptions) -> Result<World,
     let mut p = plan.clone();
     p.length_mm = opts.length_mm;
     p.effects.clear();
-    let sp = laminate::build_with(&p, [Vec::new(), Vec::new()], face, &|| false)?;
+    let sp = laminate::build_with(
+        &p,
+        [Vec::new(), Vec::new()],
+        face,
+        &PackingCache::disabled(),
+        &|| false,
+    )?;
     Ok(sp.world)
 }
 
