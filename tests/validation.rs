@@ -413,6 +413,18 @@ fn case_confusable(check: &mut impl FnMut(bool, String)) {
 
 /// A wrong input: a thinner interlayer (0.62 mm) than the nominal 0.76 mm, reported as the input
 /// with its interval holding the truth.
+///
+/// Why it fails at coarse resolution (measured 2026-12-15, `fraglam sweep`, coarse MTCT, N50 10
+/// and 40 to 4 mm, seeds 1-4, interlayer 0.5-1.0 mm): (a) the response is not monotone in the
+/// thickness, 0.76 mm being two to three PVB disks across (force at 2 mm, N50 40: 24.7 N at
+/// 0.62, 26.4 at 0.70, 28.7 at 0.76, 35.9 at 0.90, 31.4 at 1.00, seed sd 1-3.5 N; the
+/// glass-PVB bond count steps with it: 916, 905, 881, 845, 925); (b) every value of
+/// `interlayer_mm` draws a new PVB packing (the band the packing fills changes), so a trial's
+/// change from the baseline is a new specimen plus the input's effect: the fit 0.750 mm
+/// (95 %: 0.748-0.753) is a selection among packings, not a profile. The paper's TCT numbers
+/// (nominal 1.52 mm, true 1.34 mm, four to five disks) in the same curves also fail today:
+/// `interlayer_mm` is screened out (one seed: a new packing) and `pvb.emod_mpa`,
+/// `crack_band_softening` and `interface.kn_n_mm3` fit the softer data at p 0.018-0.022.
 fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
     let d = run_case(
         "interlayer 0.62 mm (wrong input)",
@@ -508,6 +520,30 @@ fn validation_loop_harder_cases() {
     case_wrong_input(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
     assert!(fails.is_empty(), "{}", fails.join("\n"));
+}
+
+/// Runs `case` alone with the same checks as `validation_loop_harder_cases` (to look at one case:
+/// `cargo test --release --test validation -- --ignored one_case_ --nocapture`).
+fn one_case(case: fn(&mut dyn FnMut(bool, String))) {
+    let mut fails: Vec<String> = vec![];
+    case(&mut |ok: bool, what: String| {
+        if !ok {
+            fails.push(what);
+        }
+    });
+    assert!(fails.is_empty(), "{}", fails.join("\n"));
+}
+
+#[test]
+#[ignore]
+fn one_case_wrong_input() {
+    one_case(|c| case_wrong_input(&mut |ok, w| c(ok, w)));
+}
+
+#[test]
+#[ignore]
+fn one_case_confusable() {
+    one_case(|c| case_confusable(&mut |ok, w| c(ok, w)));
 }
 
 /// False-alarm rate of the decision rule: `CONTROLS` control studies (baseline physics on other
