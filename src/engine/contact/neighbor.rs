@@ -16,6 +16,17 @@ pub struct Grid {
     cell_of: Vec<u32>,
     /// Fill cursor per cell during `build` (kept to spare the allocation).
     fill: Vec<u32>,
+    /// Position and radius of `items[k]` at `disks[k]` (cell order), filled by
+    /// `build_with_radii` for `for_each_close_pair`.
+    disks: Vec<Disk>,
+}
+
+/// Centre (mm) and radius (mm) of one disk, stored in cell order so the pair test streams.
+#[derive(Debug, Default, Clone, Copy)]
+struct Disk {
+    x: f64,
+    y: f64,
+    r: f64,
 }
 
 impl Grid {
@@ -67,6 +78,71 @@ impl Grid {
             let c = self.cell_of[k] as usize;
             self.items[self.fill[c] as usize] = k as u32;
             self.fill[c] += 1;
+        }
+    }
+
+    /// `build`, and keep the disks' positions and radii `r` (mm) in cell order for
+    /// `for_each_close_pair`.
+    pub fn build_with_radii(&mut self, x: &[f64], y: &[f64], r: &[f64], min_cell: f64) {
+        self.build(x, y, min_cell);
+        self.disks.clear();
+        self.disks.extend(self.items.iter().map(|&k| {
+            let k = k as usize;
+            Disk {
+                x: x[k],
+                y: y[k],
+                r: r[k],
+            }
+        }));
+    }
+
+    /// Call `f(i, j)` once for every pair (i < j) in the same or adjacent cells whose gap is
+    /// below `skin`: (x_j - x_i)^2 + (y_j - y_i)^2 < (r_i + r_j + skin)^2, evaluated in exactly
+    /// these operations (so the pairs are those of the same test on the particle arrays). Needs
+    /// `build_with_radii`. The test runs on the cell-ordered copies, which a cell's neighbours
+    /// read as short contiguous runs instead of scattered loads from four particle arrays.
+    pub fn for_each_close_pair(&self, skin: f64, mut f: impl FnMut(usize, usize)) {
+        debug_assert_eq!(self.disks.len(), self.items.len());
+        let (nx, ny) = (self.nx, self.ny);
+        let (items, disks) = (&self.items[..], &self.disks[..]);
+        // the pair (i, j) with i < j: dx = x_j - x_i is the negation of x_i - x_j (exact), so
+        // dx^2 and hence the test do not depend on which of the two is visited first
+        let close = |a: &Disk, b: &Disk| {
+            let cut = a.r + b.r + skin;
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            dx * dx + dy * dy < cut * cut
+        };
+        for cy in 0..ny {
+            for cx in 0..nx {
+                let c = cy * nx + cx;
+                let (a0, a1) = (self.start[c] as usize, self.start[c + 1] as usize);
+                for k in a0..a1 {
+                    for m in k + 1..a1 {
+                        if close(&disks[k], &disks[m]) {
+                            let (i, j) = (items[k], items[m]);
+                            f(i.min(j) as usize, i.max(j) as usize);
+                        }
+                    }
+                }
+                // forward stencil: (+1,0), (-1,+1), (0,+1), (+1,+1)
+                for (ox, oy) in [(1isize, 0isize), (-1, 1), (0, 1), (1, 1)] {
+                    let (px, py) = (cx as isize + ox, cy as isize + oy);
+                    if px < 0 || px >= nx as isize || py >= ny as isize {
+                        continue;
+                    }
+                    let d = py as usize * nx + px as usize;
+                    let (b0, b1) = (self.start[d] as usize, self.start[d + 1] as usize);
+                    for k in a0..a1 {
+                        let dk = disks[k];
+                        for m in b0..b1 {
+                            if close(&dk, &disks[m]) {
+                                let (i, j) = (items[k], items[m]);
+                                f(i.min(j) as usize, i.max(j) as usize);
+                            }
+                        }
+                    }
+                }
+            }
         }
     }
 
@@ -146,6 +222,43 @@ mod tests {
                 }
             }
         }
+        assert_eq!(found, brute);
+    }
+
+    #[test]
+    fn close_pairs_are_those_of_the_gap_test() {
+        // disks of unequal radii: the pairs within a gap `skin` are exactly the brute-force ones
+        let mut rng = Rng::new(5);
+        let n = 500;
+        let x: Vec<f64> = (0..n).map(|_| rng.range(0.0, 12.0)).collect();
+        let y: Vec<f64> = (0..n).map(|_| rng.range(0.0, 4.0)).collect();
+        let r: Vec<f64> = (0..n)
+            .map(|k| {
+                if k % 7 == 0 {
+                    0.25
+                } else {
+                    rng.range(0.1, 0.13)
+                }
+            })
+            .collect();
+        let skin = 0.1;
+        let rmax = r.iter().cloned().fold(0.0, f64::max);
+        let mut g = Grid::default();
+        g.build_with_radii(&x, &y, &r, 2.0 * rmax + skin);
+        let mut found = Vec::new();
+        g.for_each_close_pair(skin, |i, j| found.push((i, j)));
+        found.sort();
+        let mut brute = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                let cut = r[i] + r[j] + skin;
+                let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
+                if dx * dx + dy * dy < cut * cut {
+                    brute.push((i, j));
+                }
+            }
+        }
+        assert!(brute.len() > n, "too few pairs to test: {}", brute.len());
         assert_eq!(found, brute);
     }
 }

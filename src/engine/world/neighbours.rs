@@ -39,6 +39,27 @@ impl World {
         }
     }
 
+    /// Largest R_i + R_j over the material pairs that may touch unbonded (mm): with glass-glass
+    /// contact off (the default) the big glass disks only meet PVB disks, so the grid's cells
+    /// (this plus the skin) are smaller than 2 R_max + skin and hold fewer candidate pairs.
+    /// Pairs left out this way are exactly those `contact_params` rejects, so the list is the
+    /// same.
+    fn contact_diameter(&self) -> f64 {
+        let p = &self.particles;
+        let mut rmax = [0.0f64; 2];
+        for (&r, &m) in p.radius.iter().zip(&p.material) {
+            let m = &mut rmax[m as usize];
+            *m = m.max(r);
+        }
+        let [glass, pvb] = rmax;
+        let cm = &self.contact_model;
+        if cm.strip_kn_n_mm.is_some() || cm.glass.is_some() {
+            2.0 * glass.max(pvb)
+        } else {
+            (2.0 * pvb).max(glass + pvb)
+        }
+    }
+
     /// The contact pair (i < j) would form if close, or None for pairs that never interact
     /// unbonded: both held, same rigid fragment, still bonded, or a material pair without contact.
     fn unbonded_contact(&self, i: usize, j: usize) -> Option<Contact> {
@@ -70,20 +91,17 @@ impl World {
         let rmax = self.particles.radius.iter().cloned().fold(0.0, f64::max);
         let skin = self.skin;
         let mut grid = std::mem::take(&mut self.grid);
-        grid.build(&self.particles.x, &self.particles.y, 2.0 * rmax + skin);
+        let p = &self.particles;
+        grid.build_with_radii(&p.x, &p.y, &p.radius, self.contact_diameter() + skin);
         std::mem::swap(&mut self.old_contacts, &mut self.contacts);
         let mut fresh = std::mem::take(&mut self.contacts);
         fresh.clear();
-        grid.for_each_pair(|i, j| {
+        // pairs closer than R_i + R_j + skin (the grid tests the distance on its cell-ordered
+        // copies); the order of the filters does not change which pairs are kept
+        grid.for_each_close_pair(skin, |i, j| {
             let p = &self.particles;
-            // members of one rigid fragment never interact (the cheapest filter first; the
-            // order of the filters does not change which pairs are kept)
+            // members of one rigid fragment never interact
             if p.body[i] != NO_BODY && p.body[i] == p.body[j] {
-                return;
-            }
-            let cut = p.radius[i] + p.radius[j] + skin;
-            let (dx, dy) = (p.x[j] - p.x[i], p.y[j] - p.y[i]);
-            if dx * dx + dy * dy >= cut * cut {
                 return;
             }
             if let Some(c) = self.unbonded_contact(i, j) {
