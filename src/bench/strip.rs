@@ -61,6 +61,8 @@ pub struct StripRun {
     pub setup_s: f64,
     pub bonds_end: usize,
     pub rebuilds: u64,
+    /// Partial list updates (strays looked up again) in place of full rebuilds.
+    pub stray_updates: u64,
     /// On-CPU time of the loop (Linux schedstat), s: unlike `loop_s` it does not count time
     /// the thread waited for a core, so it compares versions on a shared machine.
     pub cpu_s: Option<f64>,
@@ -139,6 +141,7 @@ pub fn run(n_target: usize, steps: u64, variant: StripVariant) -> StripRun {
         steps,
         bonds_end: intact(&w),
         rebuilds: w.rebuilds,
+        stray_updates: w.stray_updates(),
         rows,
         loop_s,
         record_s,
@@ -193,6 +196,7 @@ pub fn write(run: &StripRun, out: &Path, tag: &str) -> Result<(), String> {
         "cpu_s": run.cpu_s,
         "particle_steps_per_s": run.particle_steps_per_s(),
         "neighbour_rebuilds": run.rebuilds,
+        "neighbour_stray_updates": run.stray_updates,
         "f_peak": pk.force_n,
         "step_peak": pk.step,
         "eps_peak": run.peak_strain(),

@@ -21,16 +21,27 @@ pub struct DriftFit {
     bins: Vec<(f64, f64)>,
     /// Pooled blocks: (sum, weight, last bin).
     blocks: Vec<(f64, f64, usize)>,
+    /// The bin map of the last fit: bin = min((x - lo) scale, nb - 1).
+    lo: f64,
+    scale: f64,
+    nb: usize,
 }
 
 impl DriftFit {
     /// Fill `drift[k]` (mm/s) with a non-decreasing function of `x[k]` fitted to `vx`, using bins
     /// of width about `bin_mm`.
     pub fn fit(&mut self, x: &[f64], vx: &[f64], bin_mm: f64, drift: &mut Vec<f64>) {
-        let DriftFit { bins, blocks } = self;
+        let DriftFit {
+            bins,
+            blocks,
+            lo: lo_fit,
+            scale: scale_fit,
+            nb: nb_fit,
+        } = self;
         let n = x.len();
         drift.clear();
         drift.resize(n, 0.0);
+        *nb_fit = 0;
         if n == 0 {
             return;
         }
@@ -39,6 +50,7 @@ impl DriftFit {
             .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
         let nb = (((hi - lo) / bin_mm.max(1e-9)).ceil() as usize).clamp(1, 4096);
         let scale = nb as f64 / (hi - lo).max(1e-12);
+        (*lo_fit, *scale_fit, *nb_fit) = (lo, scale, nb);
         let bin = |v: f64| (((v - lo) * scale) as usize).min(nb - 1);
         // (sum of vx, count) per bin
         bins.clear();
@@ -81,6 +93,15 @@ impl DriftFit {
         for k in 0..n {
             drift[k] = bins[bin(x[k])].0;
         }
+    }
+}
+
+impl DriftFit {
+    /// The bin of position `x` (mm) in the last fit (None before any fit): a particle whose
+    /// reference moves keeps its drift value only while it stays in its bin, which keeps the
+    /// drift a non-decreasing function of the reference positions.
+    pub fn bin(&self, x: f64) -> Option<usize> {
+        (self.nb > 0).then(|| (((x - self.lo) * self.scale) as usize).min(self.nb - 1))
     }
 }
 

@@ -19,6 +19,14 @@ pub struct Grid {
     /// Position and radius of `items[k]` at `disks[k]` (cell order), filled by
     /// `build_with_radii` for `for_each_close_pair`.
     disks: Vec<Disk>,
+    /// Particles whose reference position moved since `build` (their cell may be stale): a
+    /// query must test them separately. `stale_mark[k]` is true for those listed.
+    stale: Vec<u32>,
+    stale_mark: Vec<bool>,
+    /// Scratch list of `near` (kept to spare the allocation).
+    near: Vec<u32>,
+    /// Partial updates made since the grid was created (`note_update`; not reset by `build`).
+    updates: u64,
 }
 
 /// Centre (mm) and radius (mm) of one disk, stored in cell order so the pair test streams.
@@ -33,6 +41,9 @@ impl Grid {
     /// Sort the particles `x, y` into cells of side at least `min_cell` (mm).
     pub fn build(&mut self, x: &[f64], y: &[f64], min_cell: f64) {
         let n = x.len();
+        self.stale.clear();
+        self.stale_mark.clear();
+        self.stale_mark.resize(n, false);
         let (mut xmin, mut xmax, mut ymin, mut ymax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         for k in 0..n {
             xmin = xmin.min(x[k]);
@@ -144,6 +155,59 @@ impl Grid {
                 }
             }
         }
+    }
+
+    /// Side of the cells, mm (at least the `min_cell` of `build`).
+    pub fn cell_mm(&self) -> f64 {
+        self.cell
+    }
+
+    /// Count one partial update of the list built on this grid.
+    pub fn note_update(&mut self) {
+        self.updates += 1;
+    }
+
+    /// Partial updates counted so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// Particles marked stale since `build`.
+    pub fn stale(&self) -> &[u32] {
+        &self.stale
+    }
+
+    /// Mark particle `k` stale (its position is no longer the one it was filed under); returns
+    /// false if it already was.
+    pub fn mark_stale(&mut self, k: u32) -> bool {
+        let m = &mut self.stale_mark[k as usize];
+        let fresh = !*m;
+        *m = true;
+        if fresh {
+            self.stale.push(k);
+        }
+        fresh
+    }
+
+    /// The particles within one cell side of (x, y) at their current positions, and possibly
+    /// others: those filed in the 3 x 3 block of cells around the cell of (x, y) that are not
+    /// stale, then every stale particle. (Positions outside the grid are clamped to its border
+    /// cells, which still hold every filed particle within one cell side of (x, y).) The list
+    /// lives in the grid until the next call.
+    pub fn near(&mut self, x: f64, y: f64) -> &[u32] {
+        let c = self.cell_index(x, y);
+        let (cx, cy) = (c % self.nx, c / self.nx);
+        self.near.clear();
+        for py in cy.saturating_sub(1)..(cy + 2).min(self.ny) {
+            for px in cx.saturating_sub(1)..(cx + 2).min(self.nx) {
+                let d = py * self.nx + px;
+                let cell = &self.items[self.start[d] as usize..self.start[d + 1] as usize];
+                let fresh = cell.iter().filter(|&&j| !self.stale_mark[j as usize]);
+                self.near.extend(fresh);
+            }
+        }
+        self.near.extend_from_slice(&self.stale);
+        &self.near
     }
 
     #[inline]

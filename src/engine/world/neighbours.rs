@@ -8,6 +8,11 @@ use super::{Material, World, NO_BODY};
 use crate::engine::bond;
 use crate::engine::contact::linear::Contact;
 
+/// Particles whose reference may move between two full rebuilds (`update_neighbours`): each
+/// stray's look-up tests all of them, and a full rebuild costs about as much as a few hundred
+/// look-ups.
+const MAX_STALE: usize = 64;
+
 impl World {
     fn intact_bond_between(&self, i: usize, j: usize) -> bool {
         self.bonds_of(i)
@@ -113,6 +118,102 @@ impl World {
         self.contacts = fresh;
         self.grid = grid;
         self.reset_reference_positions(2.0 * (2.0 * rmax + skin));
+    }
+
+    /// Bring the list up to date after particles strayed more than half the skin (called by
+    /// `step` when no effect asked for a full rebuild): the strays' reference positions are
+    /// moved to where they are now (less their drift since the last rebuild) and their pairs
+    /// are looked up again, instead of rebuilding the whole list. Falls back to
+    /// `rebuild_neighbours` when a stray would leave its drift bin or too many have moved.
+    ///
+    /// Why the list stays exact (`contact/drift.rs` for the drift): the proof there needs only
+    /// that every pair left out of the list is at least R_i + R_j + skin apart in the
+    /// reference positions X, that every residual d_k = x_k - X_k - g_k tau stays below skin / 2,
+    /// and that g is non-decreasing in X_x. A stray's new reference X_k = x_k - g_k tau gives
+    /// d_k = 0; it keeps g_k only inside its bin (so g stays non-decreasing); and every pair
+    /// (k, j) closer than R_k + R_j + skin in the new references is added. Pairs that are
+    /// listed but apart contribute nothing (as in `add_freed_pairs`), so the forces, and the
+    /// order in which they are summed, are those of a full rebuild: trajectories are the same
+    /// bits.
+    pub(super) fn update_neighbours(&mut self) {
+        if self.refresh_strays() {
+            self.rebuild = false;
+            self.grid.note_update();
+            if !self.freed.is_empty() {
+                self.add_freed_pairs();
+            }
+        } else {
+            self.freed.clear();
+            self.rebuild_neighbours();
+        }
+    }
+
+    /// Partial updates of the list (strays looked up again instead of a full rebuild, which
+    /// `rebuilds` counts) so far.
+    pub fn stray_updates(&self) -> u64 {
+        self.grid.updates()
+    }
+
+    /// Move the strays' references and list their new pairs; false if a full rebuild is due.
+    fn refresh_strays(&mut self) -> bool {
+        // tau as `integrate` computed it for this step's test: (t_before + dt) - t_ref
+        let tau = self.time - self.t_ref;
+        let half_skin2 = 0.25 * self.skin * self.skin;
+        let skin = self.skin;
+        let mut grid = std::mem::take(&mut self.grid);
+        let mut ok = true;
+        for k in 0..self.particles.len() {
+            let p = &self.particles;
+            let (ux, uy) = (
+                p.x[k] - self.x_ref[k] - self.drift_vx[k] * tau,
+                p.y[k] - self.y_ref[k],
+            );
+            if ux * ux + uy * uy <= half_skin2 {
+                continue;
+            }
+            let (xk, yk) = (p.x[k] - self.drift_vx[k] * tau, p.y[k]);
+            if self.drift_fit.bin(xk) != self.drift_fit.bin(self.x_ref[k])
+                || (grid.mark_stale(k as u32) && grid.stale().len() > MAX_STALE)
+            {
+                ok = false;
+                break;
+            }
+            self.x_ref[k] = xk;
+            self.y_ref[k] = yk;
+            // the cell side is at least R_k + R_j + skin for every pair that may touch
+            debug_assert!(grid.cell_mm() >= self.contact_diameter() + skin);
+            for &j in grid.near(xk, yk) {
+                let j = j as usize;
+                if j != k {
+                    self.list_if_close(k.min(j), k.max(j));
+                }
+            }
+        }
+        self.grid = grid;
+        ok
+    }
+
+    /// Insert the pair (i < j) into the sorted list if its reference positions are closer than
+    /// R_i + R_j + skin and it may touch unbonded (the test of `rebuild_neighbours`).
+    fn list_if_close(&mut self, i: usize, j: usize) {
+        let p = &self.particles;
+        if p.body[i] != NO_BODY && p.body[i] == p.body[j] {
+            return;
+        }
+        let cut = p.radius[i] + p.radius[j] + self.skin;
+        let (dx, dy) = (self.x_ref[j] - self.x_ref[i], self.y_ref[j] - self.y_ref[i]);
+        if dx * dx + dy * dy >= cut * cut {
+            return;
+        }
+        let Some(c) = self.unbonded_contact(i, j) else {
+            return;
+        };
+        if let Err(at) = self
+            .contacts
+            .binary_search_by_key(&(c.i, c.j), |o| (o.i, o.j))
+        {
+            self.contacts.insert(at, c);
+        }
     }
 
     /// Positions and drift at this rebuild, against which `integrate` measures the stray.
