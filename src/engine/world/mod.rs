@@ -254,13 +254,18 @@ impl World {
                 e.step(&mut ctx);
             }
         }
+        // an effect that changed what interacts asks for a full rebuild; strays found by
+        // `integrate` only need their own pairs looked up again
+        let full_rebuild = self.rebuild;
         self.accumulate_forces();
         self.integrate();
         self.steps += 1;
         self.time += self.dt;
-        if self.rebuild {
+        if full_rebuild {
             self.freed.clear();
             self.rebuild_neighbours();
+        } else if self.rebuild {
+            self.update_neighbours();
         } else if !self.freed.is_empty() {
             self.add_freed_pairs();
         }
