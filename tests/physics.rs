@@ -403,6 +403,11 @@ fn drift_corrected_verlet_list_misses_no_contact() {
         a.broken_count > b0 + 10,
         "bonds broke (freed pairs exercised)"
     );
+    assert!(
+        a.stray_updates() > 10,
+        "partial list updates exercised: {}",
+        a.stray_updates()
+    );
     let (s, drift) = intact.unwrap();
     let plain = (plan.speed_mm_s * dt * s as f64 / (0.5 * a.skin)) as u64;
     assert!(
