@@ -1,8 +1,10 @@
 //! The Verlet list of unbonded candidate pairs (`docs/physics.md`, Neighbour list): every pair
 //! closer than R_i + R_j + skin that may interact unbonded, found on a cell grid, sorted by
-//! (i, j), with the shear forces of pairs that stay in the list carried over. The list is rebuilt
-//! when a particle strays more than half the skin from the drift fitted at the last rebuild
-//! (checked in `integrate.rs`); pairs freed by broken bonds are inserted without a rebuild.
+//! (i, j), with the shear forces of pairs that stay in the list carried over. When a particle
+//! strays more than half the skin from the drift fitted at the last rebuild (checked in
+//! `integrate.rs`), only the strays' pairs are looked up again (`update_neighbours`, proof
+//! there), and the whole list is rebuilt once too many have moved; pairs freed by broken bonds
+//! are inserted without a rebuild.
 
 use super::{Material, World, NO_BODY};
 use crate::engine::bond;
