@@ -1,8 +1,9 @@
-//! Profile-likelihood intervals of fitted parameters from the diagnosis's trials.
+//! Intervals of fitted parameters from the diagnosis's trials: a profile-likelihood
+//! (statistical) part widened by the parameter scatter the specimen's own packing induces.
 //!
-//! With Gaussian errors -2 ln L = chi^2 + const, so the profile-likelihood interval at level
-//! 1 - a of one parameter is { theta : chi^2(theta) - chi^2_min <= q } with q the chi-square(1)
-//! quantile (3.84 at 95 %; Wilks 1938). Two corrections make q honest here:
+//! **Statistical part.** With Gaussian errors -2 ln L = chi^2 + const, so the profile-likelihood
+//! interval at level 1 - a of one parameter is { theta : chi^2(theta) - chi^2_min <= q } with q
+//! the chi-square(1) quantile (3.84 at 95 %; Wilks 1938). Two corrections make q honest here:
 //! - correlated residuals: chi^2 over n correlated points carries the information of n_eff
 //!   independent ones, so a chi^2 difference is worth n_eff / n of its face value and the
 //!   threshold becomes q n / n_eff;
@@ -15,9 +16,45 @@
 //! chi^2_min + threshold, interpolated between the neighbouring trials linearly in
 //! sqrt(chi^2 - chi^2_min), which is linear in the parameter near a quadratic minimum (linear
 //! interpolation of chi^2 itself between trials far apart cuts the parabola's chord and gives an
-//! interval too narrow by up to sqrt(rise / threshold)). If it reaches a bound without crossing, that end is
-//! the bound (`open_lo` / `open_hi`); "not identifiable" when both ends are open (the data cannot
-//! bound it) or the profile never rises above the threshold (a flat response).
+//! interval too narrow by up to sqrt(rise / threshold)). If it reaches a bound without crossing,
+//! that end is the bound (`open_lo` / `open_hi`); "not identifiable" when both ends are open (the
+//! data cannot bound it) or the profile never rises above the threshold (a flat response).
+//!
+//! **Packing part.** The profile treats the model's specimen-to-specimen spread as independent
+//! noise per point (in the weights). But a specimen on another packing seed differs from the
+//! ensemble mean by one *correlated* deviation - a stiffer or softer packing over the whole curve -
+//! and the fit shifts the parameter to absorb the part of it that looks like the candidate's
+//! response. On the coarse validation specimens that shift was larger than the profile allowed
+//! (`adhesion_loss` 0.3 fitted 0.242 with a profile interval 0.221-0.297). Its distribution is
+//! measured with the null's control runs (`null.rs`: the baseline on J packing seeds outside the
+//! model ensemble), a parametric bootstrap of the specimen-to-specimen scatter (Efron &
+//! Tibshirani 1993, ch. 6, with the simulator as the generating model; the ensemble treatment of
+//! packing scatter of GrainLearning's Bayesian calibration of DEM, Cheng et al. 2019):
+//! 1. control j's packing deviation p_j = mu_ctl,j - mu_0 (its noiseless run minus the baseline
+//!    ensemble mean, on the measured points: the noise is in the profile already) is put on the
+//!    fitted prediction, y*_j = mu(theta_hat) + p_j, a pseudo-specimen with the fitted effect and
+//!    control j's packing;
+//! 2. y*_j is refitted over the candidate's own trials (chi^2 of y*_j against every trial's
+//!    ensemble mean on the diagnosis's weights; profiled as above; the minimum located by the
+//!    parabola through the lowest trial and its neighbours): theta*_j. The shift
+//!    d_j = theta*_j - theta_hat is one draw of the parameter error a specimen's packing causes
+//!    (no new runs: every trial is cached);
+//! 3. the packing scale is the rms of the shifts about zero, s_p^2 = sum d_j^2 / J - about zero,
+//!    not about their mean, because the specimen shares with every control the ensemble mean's
+//!    own packing offset, which the mean of the d_j carries; on J degrees of freedom;
+//! 4. small-sample correction: if the specimen's shift d and the d_j are independent
+//!    N(0, sigma_p^2), d / s_p is Student t with J degrees of freedom, so the packing half-width
+//!    at 95 % is h_p = t_0.975,J s_p (2.31 for J = 8, against 1.96 for a known sigma_p);
+//! 5. the two independent error sources combine in quadrature, per side (the profile may be
+//!    skewed): lo = theta_hat - sqrt((theta_hat - lo_stat)^2 + h_p^2), hi likewise - the
+//!    root-sum-square of expanded uncertainties (GUM, JCGM 100:2008, 5.1 and G.4; with the
+//!    coverage factors 1.96 and t_J kept on their own parts rather than a Welch-Satterthwaite
+//!    factor for the sum, which lies between them). An end pushed past a bound is the bound and
+//!    is reported open.
+//! With no controls or zero scatter (h_p = 0) the interval is the statistical one. The packing
+//! part is somewhat conservative: the spread in the weights already counts the packing once as
+//! white noise. Approximations: the packing deviation is taken at the baseline, not at
+//! theta_hat (the controls are baseline runs), and the pseudo-specimen's noise is left out.
 
 use serde::{Deserialize, Serialize};
 
@@ -26,7 +63,7 @@ pub const LEVEL: f64 = 0.95;
 /// chi^2(1) quantile at [`LEVEL`].
 pub const Q95: f64 = 3.841_458_820_694_124;
 
-/// One parameter's interval.
+/// One parameter's interval: the statistical (profile) part widened by the packing part.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Interval {
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
@@ -38,13 +75,58 @@ pub struct Interval {
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     #[schema(nullable)] // NaN is written as null
     pub level: f64,
-    /// The chi^2 rise that bounds the interval (q n / n_eff max(1, s^2)).
+    /// The chi^2 rise that bounds the statistical part (q n / n_eff max(1, s^2)).
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     #[schema(nullable)] // NaN is written as null
     pub delta_chi2: f64,
     pub open_lo: bool,
     pub open_hi: bool,
     pub identifiable: bool,
+    /// The statistical part alone: the profile-likelihood interval's lower end.
+    #[serde(default = "nan")]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
+    pub statistical_lo: f64,
+    /// The profile-likelihood interval's upper end.
+    #[serde(default = "nan")]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
+    pub statistical_hi: f64,
+    /// The packing part: the rms shift of the fitted value over the control runs' packings
+    /// (s_p, parameter units; 0 without controls).
+    #[serde(default)]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
+    pub packing_sd: f64,
+    /// Its half-width at the level, t_0.975,J s_p, added in quadrature to each side.
+    #[serde(default)]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
+    pub packing_half_width: f64,
+    /// J: control runs behind the packing part.
+    #[serde(default)]
+    pub packing_samples: usize,
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+impl Interval {
+    /// The interval in units `s` times the fitted axis's (an input's factor to its value).
+    pub fn scaled(mut self, s: f64) -> Interval {
+        for x in [
+            &mut self.lo,
+            &mut self.hi,
+            &mut self.statistical_lo,
+            &mut self.statistical_hi,
+            &mut self.packing_sd,
+            &mut self.packing_half_width,
+        ] {
+            *x *= s;
+        }
+        self
+    }
 }
 
 /// The chi^2 threshold above the minimum for the interval.
@@ -53,14 +135,9 @@ pub fn threshold(n: f64, n_eff: f64, chi2_min: f64, k: usize) -> f64 {
     Q95 * (n / n_eff.max(1.0)) * s2.max(1.0)
 }
 
-/// Interval of parameter `j` from trials (parameter vectors, chi^2), within [lo, hi].
-pub fn profile_interval(
-    trials: &[(Vec<f64>, f64)],
-    j: usize,
-    bounds: (f64, f64),
-    delta: f64,
-) -> Option<Interval> {
-    // profile: min chi^2 per distinct value of parameter j
+/// The profile of parameter `j`: (value, lowest chi^2 among trials at that value), sorted by
+/// value; non-finite chi^2 left out.
+pub fn profile(trials: &[(Vec<f64>, f64)], j: usize) -> Vec<(f64, f64)> {
     let mut pts: Vec<(f64, f64)> = vec![];
     for (v, c) in trials.iter().filter(|t| t.1.is_finite()) {
         let x = v[j];
@@ -72,10 +149,75 @@ pub fn profile_interval(
             None => pts.push((x, *c)),
         }
     }
-    if pts.is_empty() {
-        return None;
-    }
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts
+}
+
+/// Where a sorted profile is lowest: the vertex of the parabola through its lowest point and
+/// the two neighbours, kept between them (exact for a parabola); at an end of the profile, that
+/// end. NaN for an empty profile.
+pub fn profile_minimum(pts: &[(f64, f64)]) -> f64 {
+    let Some((k, _)) = pts
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+    else {
+        return f64::NAN;
+    };
+    if k == 0 || k + 1 == pts.len() {
+        return pts[k].0;
+    }
+    let ((x0, f0), (x1, f1), (x2, f2)) = (pts[k - 1], pts[k], pts[k + 1]);
+    // vertex of the interpolating parabola (Press et al., Numerical Recipes 3rd ed., eq. 10.3.1)
+    let num = (x1 - x0).powi(2) * (f1 - f2) - (x1 - x2).powi(2) * (f1 - f0);
+    let den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0);
+    if den.abs() <= 1e-300 {
+        return x1;
+    }
+    (x1 - 0.5 * num / den).clamp(x0, x2)
+}
+
+/// Statistical interval of parameter `j` from trials (parameter vectors, chi^2), within
+/// [lo, hi], at chi^2 rise `delta` (the packing part zero).
+pub fn profile_interval(
+    trials: &[(Vec<f64>, f64)],
+    j: usize,
+    bounds: (f64, f64),
+    delta: f64,
+) -> Option<Interval> {
+    calibrated_interval(trials, j, bounds, delta, &[])
+}
+
+/// The packing half-width at [`LEVEL`] from the controls' parameter shifts `d_j`:
+/// (t_0.975,J s_p, s_p, J) with s_p^2 = sum d_j^2 / J (non-finite shifts left out); zeros
+/// without shifts.
+pub fn packing_half_width(shifts: &[f64]) -> (f64, f64, usize) {
+    let d: Vec<f64> = shifts.iter().copied().filter(|x| x.is_finite()).collect();
+    if d.is_empty() {
+        return (0.0, 0.0, 0);
+    }
+    let j = d.len() as f64;
+    let sp = (d.iter().map(|x| x * x).sum::<f64>() / j).sqrt();
+    (student_t(j) * sp, sp, d.len())
+}
+
+/// Two-sided [`LEVEL`] quantile of Student's t with `dof` degrees of freedom: t^2 is F(1, dof).
+pub fn student_t(dof: f64) -> f64 {
+    let f = super::stats::quantile(LEVEL, |x| 1.0 - super::stats::f_sf(x, 1.0, dof));
+    f.sqrt()
+}
+
+/// Interval of parameter `j` from trials (parameter vectors, chi^2), within [lo, hi]: the
+/// profile at chi^2 rise `delta`, each side widened in quadrature by the packing half-width of
+/// the controls' parameter shifts `shifts` (module header).
+pub fn calibrated_interval(
+    trials: &[(Vec<f64>, f64)],
+    j: usize,
+    bounds: (f64, f64),
+    delta: f64,
+    shifts: &[f64],
+) -> Option<Interval> {
+    let pts = profile(trials, j);
     let (kmin, &(xbest, cmin)) = pts
         .iter()
         .enumerate()
@@ -100,17 +242,28 @@ pub fn profile_interval(
             break;
         }
     }
-    let (open_lo, open_hi) = (lo.is_none(), hi.is_none());
     let flat = pts.iter().all(|p| p.1 <= lim);
-    let _ = xbest;
+    let (h, sp, samples) = packing_half_width(shifts);
+    // a closed statistical end widened by h; past the bound it is the bound, and open
+    let widen = |end: Option<f64>, sign: f64| -> Option<f64> {
+        end.map(|e| xbest + sign * ((e - xbest).powi(2) + h * h).sqrt())
+            .filter(|e| (bounds.0..=bounds.1).contains(e))
+    };
+    let (wlo, whi) = (widen(lo, -1.0), widen(hi, 1.0));
+    let (open_lo, open_hi) = (wlo.is_none(), whi.is_none());
     Some(Interval {
-        lo: lo.unwrap_or(bounds.0),
-        hi: hi.unwrap_or(bounds.1),
+        lo: wlo.unwrap_or(bounds.0),
+        hi: whi.unwrap_or(bounds.1),
         level: LEVEL,
         delta_chi2: delta,
         open_lo,
         open_hi,
         identifiable: !flat && (!open_lo || !open_hi),
+        statistical_lo: lo.unwrap_or(bounds.0),
+        statistical_hi: hi.unwrap_or(bounds.1),
+        packing_sd: sp,
+        packing_half_width: h,
+        packing_samples: samples,
     })
 }
 
@@ -148,5 +301,106 @@ mod tests {
         assert!(!f.identifiable && f.open_lo && f.open_hi);
         // correlated residuals widen the threshold by n / n_eff
         assert!((threshold(100.0, 10.0, 90.0, 1) - 10.0 * Q95).abs() < 1e-9);
+    }
+
+    /// chi^2 = 10 + ((x - 2) / 0.5)^2 on trials 0, 0.5, ..., 4: statistical half-width
+    /// 0.5 sqrt(3.84) = 0.980.
+    fn parabola() -> Vec<(Vec<f64>, f64)> {
+        (0..=8)
+            .map(|k| {
+                let x = 0.5 * k as f64;
+                (vec![x], 10.0 + ((x - 2.0) / 0.5).powi(2))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn student_t_matches_the_tables() {
+        // two-sided 95 %: 2.306 (8 dof), 12.706 (1 dof), 1.962 (1000 dof)
+        assert!((student_t(8.0) - 2.306_004).abs() < 1e-5);
+        assert!((student_t(1.0) - 12.706_2).abs() < 1e-3);
+        assert!((student_t(1000.0) - 1.962_34).abs() < 1e-4);
+    }
+
+    #[test]
+    fn packing_scatter_widens_each_side_in_quadrature() {
+        // eight controls shifting the fit by +-0.3: s_p = 0.3 on 8 dof, h_p = 2.306 x 0.3
+        let shifts = [0.3, -0.3, 0.3, -0.3, 0.3, -0.3, 0.3, -0.3];
+        let iv = calibrated_interval(&parabola(), 0, (0.0, 4.0), Q95, &shifts).unwrap();
+        let hs = 0.5 * Q95.sqrt();
+        let hp = 2.306_004 * 0.3;
+        let h = (hs * hs + hp * hp).sqrt();
+        assert!(
+            (iv.lo - (2.0 - h)).abs() < 1e-5 && (iv.hi - (2.0 + h)).abs() < 1e-5,
+            "{iv:?}"
+        );
+        assert!((iv.statistical_lo - (2.0 - hs)).abs() < 1e-9);
+        assert!((iv.statistical_hi - (2.0 + hs)).abs() < 1e-9);
+        assert!((iv.packing_sd - 0.3).abs() < 1e-12 && iv.packing_samples == 8);
+        assert!((iv.packing_half_width - hp).abs() < 1e-5);
+        assert!(iv.identifiable && !iv.open_lo && !iv.open_hi);
+        // the rms is about zero, not about the shifts' mean: a common offset counts (the
+        // specimen shares the ensemble mean's own packing offset with every control)
+        let offset = calibrated_interval(&parabola(), 0, (0.0, 4.0), Q95, &[0.3; 8]).unwrap();
+        assert!((offset.packing_sd - 0.3).abs() < 1e-12);
+        // units: an input's factor interval scaled to the value's
+        let sc = iv.clone().scaled(2.0);
+        assert!((sc.hi - 2.0 * iv.hi).abs() < 1e-12 && (sc.packing_sd - 0.6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn zero_scatter_gives_the_profile_interval() {
+        let today = profile_interval(&parabola(), 0, (0.0, 4.0), Q95).unwrap();
+        for shifts in [&[][..], &[0.0; 8][..], &[f64::NAN, f64::NAN][..]] {
+            let iv = calibrated_interval(&parabola(), 0, (0.0, 4.0), Q95, shifts).unwrap();
+            // the same interval; only the count of controls behind the zero differs
+            assert_eq!(
+                Interval {
+                    packing_samples: 0,
+                    ..iv
+                },
+                today
+            );
+        }
+        assert_eq!(today.packing_half_width, 0.0);
+        assert_eq!(
+            (today.lo, today.hi),
+            (today.statistical_lo, today.statistical_hi)
+        );
+    }
+
+    #[test]
+    fn scatter_past_a_bound_opens_that_end_and_a_flat_profile_stays_unidentifiable() {
+        // window 0-3.2: the statistical hi 2.98 widened to 2 + 1.51 (h_p = 2.306 x 0.5) is
+        // past 3.2, the lo 0.49 inside
+        let iv = calibrated_interval(&parabola(), 0, (0.0, 3.2), Q95, &[0.5; 8]).unwrap();
+        assert!(
+            iv.open_hi && iv.hi == 3.2 && !iv.open_lo && iv.identifiable,
+            "{iv:?}"
+        );
+        assert!(iv.statistical_hi < 3.0 && iv.lo < iv.statistical_lo);
+        // both ends past the bounds: not identifiable against the packing
+        let wide = calibrated_interval(&parabola(), 0, (1.0, 3.2), Q95, &[0.5; 8]).unwrap();
+        assert!(wide.open_lo && wide.open_hi && !wide.identifiable);
+        // a flat profile, with or without scatter
+        let flat: Vec<(Vec<f64>, f64)> = (0..10).map(|k| (vec![k as f64], 5.0)).collect();
+        for shifts in [&[][..], &[0.5; 8][..]] {
+            let f = calibrated_interval(&flat, 0, (0.0, 9.0), Q95, shifts).unwrap();
+            assert!(!f.identifiable && f.open_lo && f.open_hi && f.lo == 0.0 && f.hi == 9.0);
+        }
+    }
+
+    #[test]
+    fn profile_minimum_is_the_parabola_vertex() {
+        // chi^2 = (x - 1.7)^2 on uneven trials: the vertex, not the lowest trial
+        let pts: Vec<(f64, f64)> = [0.0, 1.0, 1.5, 2.5, 4.0]
+            .iter()
+            .map(|&x: &f64| (x, (x - 1.7).powi(2)))
+            .collect();
+        assert!((profile_minimum(&pts) - 1.7).abs() < 1e-12);
+        // lowest at an end: that end (the optimum may lie beyond the window)
+        let edge: Vec<(f64, f64)> = [0.0, 1.0, 2.0].iter().map(|&x| (x, x)).collect();
+        assert_eq!(profile_minimum(&edge), 0.0);
+        assert!(profile_minimum(&[]).is_nan());
     }
 }

@@ -36,6 +36,12 @@
 //! Each candidate gets its own lambda (a stiffness-like candidate has a larger one), and the
 //! Bonferroni correction over the candidates tried stays in the decision (`diagnose.rs`).
 //! Costs: `J` baseline runs per measurement; nothing per candidate.
+//!
+//! The same control runs also give the packing part of every fitted parameter's interval
+//! (`intervals.rs`): each control's noiseless packing deviation mu_ctl,j - mu_0 is put on the
+//! fitted prediction and refitted over the candidate's cached trials ([`packing_shift`]); the
+//! shifts are draws of the parameter error a specimen's own packing causes. That does not touch
+//! the decision statistic above.
 
 /// Control pseudo-measurements per diagnosis unless the request says otherwise.
 pub const DEFAULT_NULL_SEEDS: usize = 8;
@@ -128,6 +134,38 @@ pub fn p_value(delta: f64, k: usize, lambda: f64, samples: usize) -> f64 {
     super::stats::f_sf(t, k, k * samples as f64)
 }
 
+/// The parameter shift a control's packing causes in the fit (`intervals.rs`, packing part):
+/// the pseudo-specimen y* = mu_best + p (the fitted prediction, trial `best`, plus the
+/// control's packing deviation `p`) is scored against every trial's prediction `means[t]` with
+/// the weights `w` (inverse combined variances; all vectors flattened over the measurements),
+/// profiled over parameter `j` of the trials' `params`; the shift is its minimum
+/// (`intervals::profile_minimum`) less that of the same refit without the deviation (so the
+/// interpolation between trials cancels; 0 when `p` is 0).
+pub fn packing_shift(
+    params: &[Vec<f64>],
+    means: &[Vec<f64>],
+    best: usize,
+    p: &[f64],
+    w: &[f64],
+    j: usize,
+) -> f64 {
+    let refit = |p: &dyn Fn(usize) -> f64| -> f64 {
+        let mb = &means[best];
+        let scored: Vec<(Vec<f64>, f64)> = params
+            .iter()
+            .zip(means)
+            .map(|(v, m)| {
+                let c = (0..mb.len())
+                    .map(|i| w[i] * (mb[i] + p(i) - m[i]).powi(2))
+                    .sum::<f64>();
+                (v.clone(), c)
+            })
+            .collect();
+        super::intervals::profile_minimum(&super::intervals::profile(&scored, j))
+    };
+    refit(&|i| p[i]) - refit(&|_| 0.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -164,6 +202,70 @@ mod tests {
         assert_eq!(projected_gain(&[1.0, -1.0], &g, &w), 0.0);
         assert_eq!(projected_gain(&[-2.0, -4.0], &g, &w), 0.0);
         assert_eq!(projected_gain(&[1.0, 1.0], &[0.0, 0.0], &w), 0.0);
+    }
+
+    /// A linear response mu(theta) = theta g on trials theta = 0, 0.5, ..., 2.
+    fn linear() -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>) {
+        let g = vec![1.0, 2.0, -1.0, 0.5];
+        let params: Vec<Vec<f64>> = (0..=4).map(|k| vec![0.5 * k as f64]).collect();
+        let means = params
+            .iter()
+            .map(|v| g.iter().map(|x| v[0] * x).collect())
+            .collect();
+        (params, means, g)
+    }
+
+    #[test]
+    fn packing_shift_is_the_least_squares_projection() {
+        let (params, means, g) = linear();
+        let w = [1.0, 0.5, 2.0, 1.0];
+        // a deviation 0.2 g plus a part orthogonal to g in the W metric: the fit moves by 0.2
+        // (chi^2 is a parabola in theta, so the vertex between trials is exact)
+        let orth = [1.0, 0.0, 0.5, 0.0]; // g^T W orth = 1 - 1 = 0
+        let p: Vec<f64> = g.iter().zip(&orth).map(|(g, o)| 0.2 * g + o).collect();
+        let d = packing_shift(&params, &means, 2, &p, &w, 0);
+        assert!((d - 0.2).abs() < 1e-12, "{d}");
+        assert!(packing_shift(&params, &means, 2, &orth, &w, 0).abs() < 1e-12);
+        assert_eq!(packing_shift(&params, &means, 2, &[0.0; 4], &w, 0), 0.0);
+        // the other way; beyond the trials the refit stops at the last one (the window's end)
+        let m: Vec<f64> = g.iter().map(|g| -0.35 * g).collect();
+        assert!((packing_shift(&params, &means, 2, &m, &w, 0) + 0.35).abs() < 1e-12);
+        let far: Vec<f64> = g.iter().map(|g| 3.0 * g).collect();
+        assert!((packing_shift(&params, &means, 2, &far, &w, 0) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn known_packing_scatter_gives_the_expected_interval() {
+        // the same linear response; data at theta = 1 give chi^2 = (theta - 1)^2 g^T W g; eight
+        // controls with deviations a_j g, a_j = +-0.25: s_p = 0.25, and the 95 % interval is
+        // 1 +- sqrt(3.84 / g^T W g + (2.306 x 0.25)^2)
+        let (params, means, g) = linear();
+        let w = [1.0; 4];
+        let gwg: f64 = g.iter().map(|x| x * x).sum();
+        let trials: Vec<(Vec<f64>, f64)> = params
+            .iter()
+            .map(|v| (v.clone(), 3.0 + (v[0] - 1.0).powi(2) * gwg))
+            .collect();
+        let shifts: Vec<f64> = (0..8)
+            .map(|j| {
+                let a = if j % 2 == 0 { 0.25 } else { -0.25 };
+                let p: Vec<f64> = g.iter().map(|x| a * x).collect();
+                packing_shift(&params, &means, 2, &p, &w, 0)
+            })
+            .collect();
+        let iv = crate::analysis::intervals::calibrated_interval(
+            &trials,
+            0,
+            (0.0, 2.0),
+            crate::analysis::intervals::Q95,
+            &shifts,
+        )
+        .unwrap();
+        let h = (crate::analysis::intervals::Q95 / gwg + (2.306_004 * 0.25f64).powi(2)).sqrt();
+        assert!(
+            (iv.lo - (1.0 - h)).abs() < 1e-5 && (iv.hi - (1.0 + h)).abs() < 1e-5,
+            "{iv:?} {h}"
+        );
     }
 
     #[test]
