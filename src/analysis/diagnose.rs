@@ -1136,6 +1136,7 @@ fn result_of(
     alpha: f64,
     tests: usize,
     nf: Option<NullFit>,
+    shifts: &[Vec<f64>],
 ) -> CandidateResult {
     let k = c.axes.len().max(1);
     let scale = c.nominal.unwrap_or(1.0);
@@ -1149,7 +1150,7 @@ fn result_of(
     let p_threshold = alpha / tests.max(1) as f64;
     let sig = significance(chi2, ne, k, cmp.is_some(), sens, base, p_threshold, nf);
     let delta = intervals::threshold(base.n, ne, chi2, k);
-    let fitted = fitted_params(c, &values, scale, ne, delta);
+    let fitted = fitted_params(c, &values, scale, ne, delta, shifts);
     let (class, description, literature, enable) = subject_entry(c, &values, scale);
     let notes = candidate_notes(c, &fitted, sens);
     let words = candidate_words(c, base, chi2, ne, &sig, sens, &fitted);
@@ -1269,8 +1270,15 @@ fn significance(
 }
 
 /// The fitted values of a candidate in physical units, with profile intervals at chi^2 rise
-/// `delta` once it is refined.
-fn fitted_params(c: &Cand, values: &[f64], scale: f64, ne: f64, delta: f64) -> Vec<FittedParam> {
+/// `delta` widened by the controls' packing `shifts` per parameter once it is refined.
+fn fitted_params(
+    c: &Cand,
+    values: &[f64],
+    scale: f64,
+    ne: f64,
+    delta: f64,
+    shifts: &[Vec<f64>],
+) -> Vec<FittedParam> {
     c.axes
         .iter()
         .enumerate()
@@ -1278,11 +1286,9 @@ fn fitted_params(c: &Cand, values: &[f64], scale: f64, ne: f64, delta: f64) -> V
             let v = values.get(j).copied().unwrap_or(f64::NAN);
             let tol = 1e-6 * (ax.hi - ax.lo);
             let interval = if c.refined && ne.is_finite() {
-                intervals::profile_interval(&c.full, j, (ax.lo, ax.hi), delta).map(|mut i| {
-                    i.lo *= scale;
-                    i.hi *= scale;
-                    i
-                })
+                let sh = shifts.get(j).map_or(&[][..], |s| s);
+                intervals::calibrated_interval(&c.full, j, (ax.lo, ax.hi), delta, sh)
+                    .map(|i| i.scaled(scale))
             } else {
                 None
             };
@@ -1527,7 +1533,12 @@ pub fn diagnose(
         .iter()
         .map(|c| {
             let nf = c.refined.then(|| null_fit(c, &ev, &rf, &ctl, &base_stats));
-            result_of(c, &base, alpha, tests, nf)
+            let shifts = if c.refined {
+                packing_shifts(c, &ev, &rf, &ctl_stats, &base_stats)
+            } else {
+                vec![]
+            };
+            result_of(c, &base, alpha, tests, nf, &shifts)
         })
         .collect();
     best_alternatives(&mut results);
@@ -1838,6 +1849,51 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
         lambda: null::scale(&deltas, c.axes.len()),
         samples: deltas.iter().filter(|d| d.is_finite()).count(),
     }
+}
+
+/// The packing part of a refined candidate's intervals (`intervals.rs`): per fitted parameter,
+/// the shift each control run's packing causes in the fit over the candidate's cached trials
+/// (`null::packing_shift`, on the diagnosis's weights; no new runs).
+fn packing_shifts(
+    c: &Cand,
+    ev: &Evaluator,
+    r: &Refine,
+    ctl: &[Vec<ModelStats>],
+    base: &[ModelStats],
+) -> Vec<Vec<f64>> {
+    let flat = |s: &[ModelStats]| -> Vec<f64> { s.iter().flat_map(|s| s.mean.clone()).collect() };
+    let ts: Vec<Trial> = c.full.iter().map(|(v, _)| c.trial(r.model, v)).collect();
+    let (params, means): (Vec<Vec<f64>>, Vec<Vec<f64>>) = c
+        .full
+        .iter()
+        .zip(ev.stats(&ts, r.ms, r.seeds, None))
+        .filter_map(|((v, _), s)| s.ok().map(|s| (v.clone(), flat(&s))))
+        .unzip();
+    let Some(best) = params.iter().position(|v| *v == c.current()) else {
+        return vec![];
+    };
+    let w: Vec<f64> =
+        r.ms.iter()
+            .zip(r.weights)
+            .flat_map(|(m, wm)| {
+                m.sd.iter()
+                    .zip(wm)
+                    .map(|(u, s)| 1.0 / (u * u + s * s).max(1e-300))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+    let mu0 = flat(base);
+    let devs: Vec<Vec<f64>> = ctl
+        .iter()
+        .map(|k| flat(k).iter().zip(&mu0).map(|(a, b)| a - b).collect())
+        .collect();
+    (0..c.axes.len())
+        .map(|j| {
+            devs.iter()
+                .map(|p| null::packing_shift(&params, &means, best, p, &w, j))
+                .collect()
+        })
+        .collect()
 }
 
 /// For every tested candidate (effects and inputs together): the best other one by effective
