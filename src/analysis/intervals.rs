@@ -36,22 +36,31 @@
 //!    control j's packing;
 //! 2. y*_j is refitted over the candidate's own trials (chi^2 of y*_j against every trial's
 //!    ensemble mean on the diagnosis's weights; profiled as above; the minimum located by the
-//!    parabola through the lowest trial and its neighbours): theta*_j. The shift
-//!    d_j = theta*_j - theta_hat is one draw of the parameter error a specimen's packing causes
-//!    (no new runs: every trial is cached);
-//! 3. the packing scale is the rms of the shifts about zero, s_p^2 = sum d_j^2 / J - about zero,
-//!    not about their mean, because the specimen shares with every control the ensemble mean's
-//!    own packing offset, which the mean of the d_j carries; on J degrees of freedom;
+//!    parabola through the lowest trial and its neighbours): the parameter moves by
+//!    d_j = theta*_j - theta_hat and chi^2 falls by G_j = chi^2*(theta_hat) - chi^2*(theta*_j),
+//!    the improvement control j's packing buys by moving the parameter (no new runs: every trial
+//!    is cached). For a response linear in theta, G_j = d_j^2 / sigma^2 with sigma^2 the
+//!    profile's 1/curvature: G_j is the packing shift in the profile's own chi^2 units;
+//! 3. the packing scale is the mean gain G_p = sum G_j / J - the mean square shift *about zero*,
+//!    not about the shifts' mean, because the specimen shares with every control the ensemble
+//!    mean's own packing offset, which the mean of the d_j carries; on J degrees of freedom;
 //! 4. small-sample correction: if the specimen's shift d and the d_j are independent
-//!    N(0, sigma_p^2), d / s_p is Student t with J degrees of freedom, so the packing half-width
-//!    at 95 % is h_p = t_0.975,J s_p (2.31 for J = 8, against 1.96 for a known sigma_p);
-//! 5. the two independent error sources combine in quadrature, per side (the profile may be
-//!    skewed): lo = theta_hat - sqrt((theta_hat - lo_stat)^2 + h_p^2), hi likewise - the
-//!    root-sum-square of expanded uncertainties (GUM, JCGM 100:2008, 5.1 and G.4; with the
-//!    coverage factors 1.96 and t_J kept on their own parts rather than a Welch-Satterthwaite
-//!    factor for the sum, which lies between them). An end pushed past a bound is the bound and
-//!    is reported open.
-//! With no controls or zero scatter (h_p = 0) the interval is the statistical one. The packing
+//!    N(0, sigma_p^2), d / rms(d_j) is Student t with J degrees of freedom, so the packing part
+//!    of the chi^2 rise at 95 % is t_0.975,J^2 G_p (t = 2.31 for J = 8, against 1.96 for a known
+//!    sigma_p);
+//! 5. the two independent error sources add in variance, so the interval is the profile's at
+//!    the rise Delta = Delta_stat + t_J^2 G_p: for a parabola exactly
+//!    lo, hi = theta_hat -+ sqrt(h_stat^2 + (t_J rms(d_j))^2), the root-sum-square of the
+//!    expanded uncertainties (GUM, JCGM 100:2008, 5.1 and G.4; the coverage factors 1.96 and t_J
+//!    kept on their own parts rather than one Welch-Satterthwaite factor for the sum, which lies
+//!    between them). Why a rise and not a half-width added to each side: the profile is far from
+//!    a parabola where the effect is strong (an `edge_debond` of 2 mm against none: chi^2 4673
+//!    at 0 against 20-270 on the controls); a symmetric half-width from the shifts carried the
+//!    interval to the neutral value, while the rise keeps the profile's own shape - a packing
+//!    deviation can buy at most the chi^2 it has. An end that does not cross within the trials
+//!    is the bound and is reported open.
+//!
+//! With no controls or zero scatter (G_p = 0) the interval is the statistical one. The packing
 //! part is somewhat conservative: the spread in the weights already counts the packing once as
 //! white noise. Approximations: the packing deviation is taken at the baseline, not at
 //! theta_hat (the controls are baseline runs), and the pseudo-specimen's noise is left out.
@@ -75,7 +84,7 @@ pub struct Interval {
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     #[schema(nullable)] // NaN is written as null
     pub level: f64,
-    /// The chi^2 rise that bounds the statistical part (q n / n_eff max(1, s^2)).
+    /// The chi^2 rise that bounds the interval: statistical + packing parts.
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     #[schema(nullable)] // NaN is written as null
     pub delta_chi2: f64,
@@ -92,17 +101,23 @@ pub struct Interval {
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     #[schema(nullable)] // NaN is written as null
     pub statistical_hi: f64,
-    /// The packing part: the rms shift of the fitted value over the control runs' packings
-    /// (s_p, parameter units; 0 without controls).
+    /// The rms shift of the fitted value over the control runs' packings (parameter units; 0
+    /// without controls): how far a specimen's packing moves it.
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     #[schema(nullable)] // NaN is written as null
     pub packing_sd: f64,
-    /// Its half-width at the level, t_0.975,J s_p, added in quadrature to each side.
+    /// The packing part of the chi^2 rise, t_0.975,J^2 x the controls' mean gain; the interval is
+    /// the profile's at `delta_chi2` = the statistical rise + this.
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     #[schema(nullable)] // NaN is written as null
-    pub packing_half_width: f64,
+    pub packing_delta_chi2: f64,
+    /// The statistical part of the chi^2 rise (q n / n_eff max(1, s^2)).
+    #[serde(default = "nan")]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
+    pub statistical_delta_chi2: f64,
     /// J: control runs behind the packing part.
     #[serde(default)]
     pub packing_samples: usize,
@@ -121,7 +136,6 @@ impl Interval {
             &mut self.statistical_lo,
             &mut self.statistical_hi,
             &mut self.packing_sd,
-            &mut self.packing_half_width,
         ] {
             *x *= s;
         }
@@ -153,28 +167,37 @@ pub fn profile(trials: &[(Vec<f64>, f64)], j: usize) -> Vec<(f64, f64)> {
     pts
 }
 
-/// Where a sorted profile is lowest: the vertex of the parabola through its lowest point and
-/// the two neighbours, kept between them (exact for a parabola); at an end of the profile, that
-/// end. NaN for an empty profile.
-pub fn profile_minimum(pts: &[(f64, f64)]) -> f64 {
+/// Where a sorted profile is lowest and its value there: the vertex of the parabola through its
+/// lowest point and the two neighbours, kept between them (exact for a parabola); at an end of
+/// the profile, that end. NaN for an empty profile.
+pub fn profile_vertex(pts: &[(f64, f64)]) -> (f64, f64) {
     let Some((k, _)) = pts
         .iter()
         .enumerate()
         .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
     else {
-        return f64::NAN;
+        return (f64::NAN, f64::NAN);
     };
     if k == 0 || k + 1 == pts.len() {
-        return pts[k].0;
+        return pts[k];
     }
     let ((x0, f0), (x1, f1), (x2, f2)) = (pts[k - 1], pts[k], pts[k + 1]);
     // vertex of the interpolating parabola (Press et al., Numerical Recipes 3rd ed., eq. 10.3.1)
     let num = (x1 - x0).powi(2) * (f1 - f2) - (x1 - x2).powi(2) * (f1 - f0);
     let den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0);
     if den.abs() <= 1e-300 {
-        return x1;
+        return pts[k];
     }
-    (x1 - 0.5 * num / den).clamp(x0, x2)
+    let x = (x1 - 0.5 * num / den).clamp(x0, x2);
+    // the parabola's value there (Lagrange form), never above the lowest trial
+    let l = |xa: f64, xb: f64, xc: f64| (x - xb) * (x - xc) / ((xa - xb) * (xa - xc));
+    let f = f0 * l(x0, x1, x2) + f1 * l(x1, x0, x2) + f2 * l(x2, x0, x1);
+    (x, f.min(f1))
+}
+
+/// Where a sorted profile is lowest ([`profile_vertex`]).
+pub fn profile_minimum(pts: &[(f64, f64)]) -> f64 {
+    profile_vertex(pts).0
 }
 
 /// Statistical interval of parameter `j` from trials (parameter vectors, chi^2), within
@@ -188,17 +211,21 @@ pub fn profile_interval(
     calibrated_interval(trials, j, bounds, delta, &[])
 }
 
-/// The packing half-width at [`LEVEL`] from the controls' parameter shifts `d_j`:
-/// (t_0.975,J s_p, s_p, J) with s_p^2 = sum d_j^2 / J (non-finite shifts left out); zeros
-/// without shifts.
-pub fn packing_half_width(shifts: &[f64]) -> (f64, f64, usize) {
-    let d: Vec<f64> = shifts.iter().copied().filter(|x| x.is_finite()).collect();
+/// The packing part from the controls' (shift d_j, gain G_j): (t_0.975,J^2 mean(G_j),
+/// rms(d_j), J), pairs with a non-finite member left out; zeros without controls.
+pub fn packing_part(controls: &[(f64, f64)]) -> (f64, f64, usize) {
+    let d: Vec<(f64, f64)> = controls
+        .iter()
+        .copied()
+        .filter(|(s, g)| s.is_finite() && g.is_finite())
+        .collect();
     if d.is_empty() {
         return (0.0, 0.0, 0);
     }
     let j = d.len() as f64;
-    let sp = (d.iter().map(|x| x * x).sum::<f64>() / j).sqrt();
-    (student_t(j) * sp, sp, d.len())
+    let gain = d.iter().map(|x| x.1.max(0.0)).sum::<f64>() / j;
+    let sd = (d.iter().map(|x| x.0 * x.0).sum::<f64>() / j).sqrt();
+    (student_t(j).powi(2) * gain, sd, d.len())
 }
 
 /// Two-sided [`LEVEL`] quantile of Student's t with `dof` degrees of freedom: t^2 is F(1, dof).
@@ -208,61 +235,54 @@ pub fn student_t(dof: f64) -> f64 {
 }
 
 /// Interval of parameter `j` from trials (parameter vectors, chi^2), within [lo, hi]: the
-/// profile at chi^2 rise `delta`, each side widened in quadrature by the packing half-width of
-/// the controls' parameter shifts `shifts` (module header).
+/// profile at the chi^2 rise `delta` (statistical) plus the packing part of the controls'
+/// (shift, gain) pairs `packing` (module header).
 pub fn calibrated_interval(
     trials: &[(Vec<f64>, f64)],
     j: usize,
     bounds: (f64, f64),
     delta: f64,
-    shifts: &[f64],
+    packing: &[(f64, f64)],
 ) -> Option<Interval> {
     let pts = profile(trials, j);
-    let (kmin, &(xbest, cmin)) = pts
+    let (kmin, &(_, cmin)) = pts
         .iter()
         .enumerate()
         .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))?;
-    let lim = cmin + delta;
-    // a inside (chi^2 <= lim), b outside; in sqrt(chi^2 - chi^2_min)
-    let root = |c: f64| (c - cmin).max(0.0).sqrt();
-    let cross = |a: (f64, f64), b: (f64, f64)| {
-        a.0 + (b.0 - a.0) * (delta.sqrt() - root(a.1)) / (root(b.1) - root(a.1)).max(1e-300)
+    // the ends where the profile crosses chi^2_min + rise, or None (open)
+    let ends = |rise: f64| -> (Option<f64>, Option<f64>, bool) {
+        let lim = cmin + rise;
+        // a inside (chi^2 <= lim), b outside; in sqrt(chi^2 - chi^2_min)
+        let root = |c: f64| (c - cmin).max(0.0).sqrt();
+        let cross = |a: (f64, f64), b: (f64, f64)| {
+            a.0 + (b.0 - a.0) * (rise.sqrt() - root(a.1)) / (root(b.1) - root(a.1)).max(1e-300)
+        };
+        let lo = (0..kmin)
+            .rev()
+            .find(|&k| pts[k].1 > lim)
+            .map(|k| cross(pts[k + 1], pts[k]));
+        let hi = (kmin + 1..pts.len())
+            .find(|&k| pts[k].1 > lim)
+            .map(|k| cross(pts[k - 1], pts[k]));
+        (lo, hi, pts.iter().all(|p| p.1 <= lim))
     };
-    let mut lo = None;
-    for k in (0..kmin).rev() {
-        if pts[k].1 > lim {
-            lo = Some(cross(pts[k + 1], pts[k]));
-            break;
-        }
-    }
-    let mut hi = None;
-    for k in kmin + 1..pts.len() {
-        if pts[k].1 > lim {
-            hi = Some(cross(pts[k - 1], pts[k]));
-            break;
-        }
-    }
-    let flat = pts.iter().all(|p| p.1 <= lim);
-    let (h, sp, samples) = packing_half_width(shifts);
-    // a closed statistical end widened by h; past the bound it is the bound, and open
-    let widen = |end: Option<f64>, sign: f64| -> Option<f64> {
-        end.map(|e| xbest + sign * ((e - xbest).powi(2) + h * h).sqrt())
-            .filter(|e| (bounds.0..=bounds.1).contains(e))
-    };
-    let (wlo, whi) = (widen(lo, -1.0), widen(hi, 1.0));
-    let (open_lo, open_hi) = (wlo.is_none(), whi.is_none());
+    let (slo, shi, _) = ends(delta);
+    let (dp, sd, samples) = packing_part(packing);
+    let (lo, hi, flat) = ends(delta + dp);
+    let (open_lo, open_hi) = (lo.is_none(), hi.is_none());
     Some(Interval {
-        lo: wlo.unwrap_or(bounds.0),
-        hi: whi.unwrap_or(bounds.1),
+        lo: lo.unwrap_or(bounds.0),
+        hi: hi.unwrap_or(bounds.1),
         level: LEVEL,
-        delta_chi2: delta,
+        delta_chi2: delta + dp,
         open_lo,
         open_hi,
         identifiable: !flat && (!open_lo || !open_hi),
-        statistical_lo: lo.unwrap_or(bounds.0),
-        statistical_hi: hi.unwrap_or(bounds.1),
-        packing_sd: sp,
-        packing_half_width: h,
+        statistical_lo: slo.unwrap_or(bounds.0),
+        statistical_hi: shi.unwrap_or(bounds.1),
+        packing_sd: sd,
+        packing_delta_chi2: dp,
+        statistical_delta_chi2: delta,
         packing_samples: samples,
     })
 }
@@ -314,6 +334,11 @@ mod tests {
             .collect()
     }
 
+    /// A control that shifts the parabola's fit by `d`: it gains d^2 / 0.5^2 of chi^2.
+    fn pack(d: f64) -> (f64, f64) {
+        (d, (d / 0.5).powi(2))
+    }
+
     #[test]
     fn student_t_matches_the_tables() {
         // two-sided 95 %: 2.306 (8 dof), 12.706 (1 dof), 1.962 (1000 dof)
@@ -323,10 +348,12 @@ mod tests {
     }
 
     #[test]
-    fn packing_scatter_widens_each_side_in_quadrature() {
-        // eight controls shifting the fit by +-0.3: s_p = 0.3 on 8 dof, h_p = 2.306 x 0.3
-        let shifts = [0.3, -0.3, 0.3, -0.3, 0.3, -0.3, 0.3, -0.3];
-        let iv = calibrated_interval(&parabola(), 0, (0.0, 4.0), Q95, &shifts).unwrap();
+    fn packing_scatter_widens_a_parabola_in_quadrature() {
+        // eight controls shifting the fit by +-0.3: rms 0.3 on 8 dof, h_p = 2.306 x 0.3
+        let controls: Vec<(f64, f64)> = (0..8)
+            .map(|j| pack(if j % 2 == 0 { 0.3 } else { -0.3 }))
+            .collect();
+        let iv = calibrated_interval(&parabola(), 0, (0.0, 4.0), Q95, &controls).unwrap();
         let hs = 0.5 * Q95.sqrt();
         let hp = 2.306_004 * 0.3;
         let h = (hs * hs + hp * hp).sqrt();
@@ -337,22 +364,43 @@ mod tests {
         assert!((iv.statistical_lo - (2.0 - hs)).abs() < 1e-9);
         assert!((iv.statistical_hi - (2.0 + hs)).abs() < 1e-9);
         assert!((iv.packing_sd - 0.3).abs() < 1e-12 && iv.packing_samples == 8);
-        assert!((iv.packing_half_width - hp).abs() < 1e-5);
+        // the packing rise: t^2 x mean gain = 2.306^2 x 0.36
+        assert!((iv.packing_delta_chi2 - 2.306_004f64.powi(2) * 0.36).abs() < 1e-4);
+        assert!((iv.delta_chi2 - iv.statistical_delta_chi2 - iv.packing_delta_chi2).abs() < 1e-12);
         assert!(iv.identifiable && !iv.open_lo && !iv.open_hi);
-        // the rms is about zero, not about the shifts' mean: a common offset counts (the
-        // specimen shares the ensemble mean's own packing offset with every control)
-        let offset = calibrated_interval(&parabola(), 0, (0.0, 4.0), Q95, &[0.3; 8]).unwrap();
-        assert!((offset.packing_sd - 0.3).abs() < 1e-12);
+        // about zero, not about the shifts' mean: a common offset counts (the specimen shares the
+        // ensemble mean's own packing offset with every control)
+        let offset = calibrated_interval(&parabola(), 0, (0.0, 4.0), Q95, &[pack(0.3); 8]).unwrap();
+        assert!((offset.lo - iv.lo).abs() < 1e-12 && (offset.packing_sd - 0.3).abs() < 1e-12);
         // units: an input's factor interval scaled to the value's
         let sc = iv.clone().scaled(2.0);
         assert!((sc.hi - 2.0 * iv.hi).abs() < 1e-12 && (sc.packing_sd - 0.6).abs() < 1e-12);
     }
 
     #[test]
+    fn a_steep_side_keeps_its_shape() {
+        // chi^2 = 10 + ((x - 2) / 0.5)^2 above 2, 100 x that below (a strong effect against its
+        // neutral value at 0): the packing rise moves each end by its own side's curvature
+        let trials: Vec<(Vec<f64>, f64)> = (0..=8)
+            .map(|k| {
+                let x = 0.5 * k as f64;
+                let c = ((x - 2.0) / 0.5).powi(2);
+                (vec![x], 10.0 + if x < 2.0 { 100.0 * c } else { c })
+            })
+            .collect();
+        let iv = calibrated_interval(&trials, 0, (0.0, 4.0), Q95, &[pack(0.3); 8]).unwrap();
+        let rise = iv.delta_chi2;
+        assert!((iv.hi - (2.0 + 0.5 * rise.sqrt())).abs() < 1e-9, "{iv:?}");
+        assert!((iv.lo - (2.0 - 0.05 * rise.sqrt())).abs() < 1e-9, "{iv:?}");
+        assert!(iv.lo > 1.8 && !iv.open_lo);
+    }
+
+    #[test]
     fn zero_scatter_gives_the_profile_interval() {
         let today = profile_interval(&parabola(), 0, (0.0, 4.0), Q95).unwrap();
-        for shifts in [&[][..], &[0.0; 8][..], &[f64::NAN, f64::NAN][..]] {
-            let iv = calibrated_interval(&parabola(), 0, (0.0, 4.0), Q95, shifts).unwrap();
+        let none: [&[(f64, f64)]; 3] = [&[], &[(0.0, 0.0); 8], &[(f64::NAN, 1.0); 2]];
+        for controls in none {
+            let iv = calibrated_interval(&parabola(), 0, (0.0, 4.0), Q95, controls).unwrap();
             // the same interval; only the count of controls behind the zero differs
             assert_eq!(
                 Interval {
@@ -362,7 +410,7 @@ mod tests {
                 today
             );
         }
-        assert_eq!(today.packing_half_width, 0.0);
+        assert_eq!(today.packing_delta_chi2, 0.0);
         assert_eq!(
             (today.lo, today.hi),
             (today.statistical_lo, today.statistical_hi)
@@ -370,22 +418,32 @@ mod tests {
     }
 
     #[test]
-    fn scatter_past_a_bound_opens_that_end_and_a_flat_profile_stays_unidentifiable() {
-        // window 0-3.2: the statistical hi 2.98 widened to 2 + 1.51 (h_p = 2.306 x 0.5) is
-        // past 3.2, the lo 0.49 inside
-        let iv = calibrated_interval(&parabola(), 0, (0.0, 3.2), Q95, &[0.5; 8]).unwrap();
+    fn scatter_past_the_trials_opens_that_end_and_a_flat_profile_stays_unidentifiable() {
+        // trials 1-3.5: the statistical interval 1.02-2.98 widened to 2 +- 1.51 (h_p = 2.306 x
+        // 0.5) does not cross within 3.5 above; below it crosses at 0.49, outside the trials too
+        let some: Vec<(Vec<f64>, f64)> = parabola()
+            .into_iter()
+            .filter(|t| t.0[0] >= 1.0 && t.0[0] <= 3.5)
+            .collect();
+        let iv = calibrated_interval(&some, 0, (0.0, 3.5), Q95, &[pack(0.5); 8]).unwrap();
         assert!(
-            iv.open_hi && iv.hi == 3.2 && !iv.open_lo && iv.identifiable,
+            iv.open_hi && iv.hi == 3.5 && iv.open_lo && !iv.identifiable,
             "{iv:?}"
         );
-        assert!(iv.statistical_hi < 3.0 && iv.lo < iv.statistical_lo);
-        // both ends past the bounds: not identifiable against the packing
-        let wide = calibrated_interval(&parabola(), 0, (1.0, 3.2), Q95, &[0.5; 8]).unwrap();
-        assert!(wide.open_lo && wide.open_hi && !wide.identifiable);
+        assert!(!iv.statistical_lo.is_nan() && iv.statistical_hi < 3.0);
+        // with the trials down to 0 the lower end is closed: identifiable, open above
+        let low: Vec<(Vec<f64>, f64)> = parabola().into_iter().filter(|t| t.0[0] <= 3.5).collect();
+        let iv = calibrated_interval(&low, 0, (0.0, 3.5), Q95, &[pack(0.5); 8]).unwrap();
+        let h = (0.25 * Q95 + (2.306_004f64 * 0.5).powi(2)).sqrt();
+        assert!(
+            iv.identifiable && iv.open_hi && (iv.lo - (2.0 - h)).abs() < 1e-5,
+            "{iv:?}"
+        );
         // a flat profile, with or without scatter
         let flat: Vec<(Vec<f64>, f64)> = (0..10).map(|k| (vec![k as f64], 5.0)).collect();
-        for shifts in [&[][..], &[0.5; 8][..]] {
-            let f = calibrated_interval(&flat, 0, (0.0, 9.0), Q95, shifts).unwrap();
+        let cases: [&[(f64, f64)]; 2] = [&[], &[(0.5, 1.0); 8]];
+        for controls in cases {
+            let f = calibrated_interval(&flat, 0, (0.0, 9.0), Q95, controls).unwrap();
             assert!(!f.identifiable && f.open_lo && f.open_hi && f.lo == 0.0 && f.hi == 9.0);
         }
     }
@@ -398,6 +456,7 @@ mod tests {
             .map(|&x: &f64| (x, (x - 1.7).powi(2)))
             .collect();
         assert!((profile_minimum(&pts) - 1.7).abs() < 1e-12);
+        assert!(profile_vertex(&pts).1.abs() < 1e-12);
         // lowest at an end: that end (the optimum may lie beyond the window)
         let edge: Vec<(f64, f64)> = [0.0, 1.0, 2.0].iter().map(|&x| (x, x)).collect();
         assert_eq!(profile_minimum(&edge), 0.0);

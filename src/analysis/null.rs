@@ -134,13 +134,14 @@ pub fn p_value(delta: f64, k: usize, lambda: f64, samples: usize) -> f64 {
     super::stats::f_sf(t, k, k * samples as f64)
 }
 
-/// The parameter shift a control's packing causes in the fit (`intervals.rs`, packing part):
-/// the pseudo-specimen y* = mu_best + p (the fitted prediction, trial `best`, plus the
-/// control's packing deviation `p`) is scored against every trial's prediction `means[t]` with
-/// the weights `w` (inverse combined variances; all vectors flattened over the measurements),
-/// profiled over parameter `j` of the trials' `params`; the shift is its minimum
-/// (`intervals::profile_minimum`) less that of the same refit without the deviation (so the
-/// interpolation between trials cancels; 0 when `p` is 0).
+/// What a control's packing does to the fit (`intervals.rs`, packing part): the pseudo-specimen
+/// y* = mu_best + p (the fitted prediction, trial `best`, plus the control's packing deviation
+/// `p`) is scored against every trial's prediction `means[t]` with the weights `w` (inverse
+/// combined variances; all vectors flattened over the measurements) and profiled over
+/// parameter `j` of the trials' `params`. Returns (shift, gain): the profile's minimum
+/// (`intervals::profile_vertex`) less the fitted value, and chi^2*(theta_hat) less the
+/// minimum's chi^2 - each less the same refit without the deviation, so the interpolation
+/// between trials cancels ((0, 0) when `p` is 0).
 pub fn packing_shift(
     params: &[Vec<f64>],
     means: &[Vec<f64>],
@@ -148,8 +149,8 @@ pub fn packing_shift(
     p: &[f64],
     w: &[f64],
     j: usize,
-) -> f64 {
-    let refit = |p: &dyn Fn(usize) -> f64| -> f64 {
+) -> (f64, f64) {
+    let refit = |p: &dyn Fn(usize) -> f64| -> (f64, f64) {
         let mb = &means[best];
         let scored: Vec<(Vec<f64>, f64)> = params
             .iter()
@@ -161,9 +162,12 @@ pub fn packing_shift(
                 (v.clone(), c)
             })
             .collect();
-        super::intervals::profile_minimum(&super::intervals::profile(&scored, j))
+        let (x, f) = super::intervals::profile_vertex(&super::intervals::profile(&scored, j));
+        (x, scored[best].1 - f)
     };
-    refit(&|i| p[i]) - refit(&|_| 0.0)
+    let (x, g) = refit(&|i| p[i]);
+    let (x0, g0) = refit(&|_| 0.0);
+    (x - x0, (g - g0).max(0.0))
 }
 
 #[cfg(test)]
@@ -223,15 +227,23 @@ mod tests {
         // (chi^2 is a parabola in theta, so the vertex between trials is exact)
         let orth = [1.0, 0.0, 0.5, 0.0]; // g^T W orth = 1 - 1 = 0
         let p: Vec<f64> = g.iter().zip(&orth).map(|(g, o)| 0.2 * g + o).collect();
-        let d = packing_shift(&params, &means, 2, &p, &w, 0);
-        assert!((d - 0.2).abs() < 1e-12, "{d}");
-        assert!(packing_shift(&params, &means, 2, &orth, &w, 0).abs() < 1e-12);
-        assert_eq!(packing_shift(&params, &means, 2, &[0.0; 4], &w, 0), 0.0);
+        // and gains (0.2)^2 g^T W g = 0.04 x 5.25 of chi^2
+        let (d, gain) = packing_shift(&params, &means, 2, &p, &w, 0);
+        assert!(
+            (d - 0.2).abs() < 1e-12 && (gain - 0.04 * 5.25).abs() < 1e-12,
+            "{d} {gain}"
+        );
+        let (d, gain) = packing_shift(&params, &means, 2, &orth, &w, 0);
+        assert!(d.abs() < 1e-12 && gain.abs() < 1e-12);
+        assert_eq!(
+            packing_shift(&params, &means, 2, &[0.0; 4], &w, 0),
+            (0.0, 0.0)
+        );
         // the other way; beyond the trials the refit stops at the last one (the window's end)
         let m: Vec<f64> = g.iter().map(|g| -0.35 * g).collect();
-        assert!((packing_shift(&params, &means, 2, &m, &w, 0) + 0.35).abs() < 1e-12);
+        assert!((packing_shift(&params, &means, 2, &m, &w, 0).0 + 0.35).abs() < 1e-12);
         let far: Vec<f64> = g.iter().map(|g| 3.0 * g).collect();
-        assert!((packing_shift(&params, &means, 2, &far, &w, 0) - 1.0).abs() < 1e-12);
+        assert!((packing_shift(&params, &means, 2, &far, &w, 0).0 - 1.0).abs() < 1e-12);
     }
 
     #[test]
@@ -246,13 +258,13 @@ mod tests {
             .iter()
             .map(|v| (v.clone(), 3.0 + (v[0] - 1.0).powi(2) * gwg))
             .collect();
-        let shifts: Vec<f64> = (0..8)
+        let shifts: Vec<(f64, f64)> = (0..8)
             .map(|j| {
                 let a = if j % 2 == 0 { 0.25 } else { -0.25 };
                 let p: Vec<f64> = g.iter().map(|x| a * x).collect();
                 packing_shift(&params, &means, 2, &p, &w, 0)
             })
-            .collect();
+            .collect::<Vec<_>>();
         let iv = crate::analysis::intervals::calibrated_interval(
             &trials,
             0,
