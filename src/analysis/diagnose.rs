@@ -1136,7 +1136,7 @@ fn result_of(
     alpha: f64,
     tests: usize,
     nf: Option<NullFit>,
-    shifts: &[Vec<f64>],
+    shifts: &[Vec<(f64, f64)>],
 ) -> CandidateResult {
     let k = c.axes.len().max(1);
     let scale = c.nominal.unwrap_or(1.0);
@@ -1270,14 +1270,14 @@ fn significance(
 }
 
 /// The fitted values of a candidate in physical units, with profile intervals at chi^2 rise
-/// `delta` widened by the controls' packing `shifts` per parameter once it is refined.
+/// `delta` widened by the controls' packing (shift, gain) per parameter once it is refined.
 fn fitted_params(
     c: &Cand,
     values: &[f64],
     scale: f64,
     ne: f64,
     delta: f64,
-    shifts: &[Vec<f64>],
+    shifts: &[Vec<(f64, f64)>],
 ) -> Vec<FittedParam> {
     c.axes
         .iter()
@@ -1852,7 +1852,8 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
 }
 
 /// The packing part of a refined candidate's intervals (`intervals.rs`): per fitted parameter,
-/// the shift each control run's packing causes in the fit over the candidate's cached trials
+/// the shift and chi^2 gain each control run's packing causes in the fit over the candidate's
+/// cached trials
 /// (`null::packing_shift`, on the diagnosis's weights; no new runs).
 fn packing_shifts(
     c: &Cand,
@@ -1860,7 +1861,7 @@ fn packing_shifts(
     r: &Refine,
     ctl: &[Vec<ModelStats>],
     base: &[ModelStats],
-) -> Vec<Vec<f64>> {
+) -> Vec<Vec<(f64, f64)>> {
     let flat = |s: &[ModelStats]| -> Vec<f64> { s.iter().flat_map(|s| s.mean.clone()).collect() };
     let ts: Vec<Trial> = c.full.iter().map(|(v, _)| c.trial(r.model, v)).collect();
     let (params, means): (Vec<Vec<f64>>, Vec<Vec<f64>>) = c
