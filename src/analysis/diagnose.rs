@@ -1150,7 +1150,15 @@ fn result_of(
     let p_threshold = alpha / tests.max(1) as f64;
     let sig = significance(chi2, ne, k, cmp.is_some(), sens, base, p_threshold, nf);
     let delta = intervals::threshold(base.n, ne, chi2, k);
-    let fitted = fitted_params(c, &values, scale, ne, delta, shifts);
+    // the profile: the refined trials plus the baseline, the trial at the neutral value (known,
+    // no run), which bounds a strong effect's interval on its neutral side
+    let mut profile = c.full.clone();
+    let neutral: Option<Vec<f64>> = c.neutral.iter().copied().collect();
+    if let Some(z) = neutral.filter(|z| !z.is_empty() && !c.full.iter().any(|t| c.is_neutral(&t.0)))
+    {
+        profile.push((z, base.chi2));
+    }
+    let fitted = fitted_params(c, &profile, &values, scale, ne, delta, shifts);
     let (class, description, literature, enable) = subject_entry(c, &values, scale);
     let notes = candidate_notes(c, &fitted, sens);
     let words = candidate_words(c, base, chi2, ne, &sig, sens, &fitted);
@@ -1269,10 +1277,11 @@ fn significance(
     }
 }
 
-/// The fitted values of a candidate in physical units, with profile intervals at chi^2 rise
-/// `delta` widened by the controls' packing (shift, gain) per parameter once it is refined.
+/// The fitted values of a candidate in physical units, with intervals from the `profile` trials
+/// at chi^2 rise `delta` widened by the controls' packing (shift, gain) per parameter once it is refined.
 fn fitted_params(
     c: &Cand,
+    profile: &[(Vec<f64>, f64)],
     values: &[f64],
     scale: f64,
     ne: f64,
@@ -1287,7 +1296,7 @@ fn fitted_params(
             let tol = 1e-6 * (ax.hi - ax.lo);
             let interval = if c.refined && ne.is_finite() {
                 let sh = shifts.get(j).map_or(&[][..], |s| s);
-                intervals::calibrated_interval(&c.full, j, (ax.lo, ax.hi), delta, sh)
+                intervals::calibrated_interval(profile, j, (ax.lo, ax.hi), delta, sh)
                     .map(|i| i.scaled(scale))
             } else {
                 None
