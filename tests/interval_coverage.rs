@@ -5,7 +5,8 @@
 //! several packing seeds of its own (3001 and up: neither the model's 1-3, the null's controls
 //! 100001+, nor the validation specimens 1001+), with the same coarse MTCT study (N50 10 and 40 to
 //! 4 mm, 2 % noise, uncertainty estimated from the scatter) and the same search settings as the
-//! validation loop, and we count the specimens whose interval holds the truth - both the
+//! validation loop, and we count the specimens whose interval holds the truth (among those where
+//! the effect was refined and so has an interval; the others are counted apart) - both the
 //! calibrated interval (profile plus the packing part, `src/analysis/intervals.rs`) and its
 //! statistical part alone (the profile-likelihood interval as it was before the packing part).
 //!
@@ -181,6 +182,9 @@ fn binomial_floor_matches_the_tail() {
 
 /// One specimen's interval of its hidden effect.
 struct Row {
+    /// The effect was refined, so it has an interval (a screened-out effect has none: a miss of
+    /// the detection, not of the interval).
+    has_interval: bool,
     /// The calibrated interval holds the truth.
     covers: bool,
     /// Its statistical part alone does.
@@ -240,6 +244,7 @@ fn case(effect: &str, param: &str, truth: f64, seed: u64, with_ut: bool, t0: Ins
         t0.elapsed().as_secs_f64()
     );
     Row {
+        has_interval: iv.is_some(),
         covers,
         covers_statistical,
         hides,
@@ -248,12 +253,14 @@ fn case(effect: &str, param: &str, truth: f64, seed: u64, with_ut: bool, t0: Ins
 
 /// Counts and the pass rule over a set of specimens.
 fn judge(rows: &[(String, Row)], t0: Instant) {
-    let n = rows.len() as u64;
+    let without = rows.iter().filter(|r| !r.1.has_interval).count();
+    let n = (rows.len() - without) as u64;
     let covered = rows.iter().filter(|r| r.1.covers).count() as u64;
     let stat = rows.iter().filter(|r| r.1.covers_statistical).count() as u64;
     let floor = binomial_floor(n, 0.95);
     eprintln!(
-        "coverage: calibrated {covered} of {n}, statistical part alone {stat} of {n} (at least {floor} needed for 95 %); {:.0} s",
+        "coverage: calibrated {covered} of {n}, statistical part alone {stat} of {n} (at least {floor} needed for 95 %); {without} of {} specimens without an interval (effect not refined); {:.0} s",
+        rows.len(),
         t0.elapsed().as_secs_f64()
     );
     let hides: Vec<&str> = rows
