@@ -313,7 +313,9 @@ fn names(d: &Diagnosis, name: &str) -> bool {
     d.best.as_deref() == Some(name) || d.equals.iter().any(|e| e == name)
 }
 
-/// The whole loop on other specimens; every case's outcome is printed (the README table).
+/// The whole loop on other specimens (two controls, three hidden effects, one of them near the
+/// detection limit, and two changes outside both registries); every case's outcome is printed
+/// (the README table).
 #[test]
 fn validation_loop_on_other_specimens() {
     let t0 = Instant::now();
@@ -330,8 +332,20 @@ fn validation_loop_on_other_specimens() {
             format!("{label}: {}", d.verdict),
         );
     }
-    let hidden = [("edge_debond 3 mm", "edge_debond", "length_mm", 3.0, 1021)];
+    let hidden = [
+        ("edge_debond 3 mm", "edge_debond", "length_mm", 3.0, 1021),
+        ("adhesion_loss 0.3", "adhesion_loss", "factor", 0.3, 1031),
+        // near the detection limit: an improvement a few times the controls' largest
+        (
+            "adhesion_loss 0.65 (near the limit)",
+            "adhesion_loss",
+            "factor",
+            0.65,
+            1041,
+        ),
+    ];
     check_hidden(&mut check, &hidden);
+    case_third_effect(&mut check);
     case_offset(&mut check);
     case_unequal(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
@@ -490,9 +504,8 @@ fn case_offset(check: &mut impl FnMut(bool, String)) {
 }
 
 /// The cases that do not pass yet (README, Validation loop: the table and the shortfalls: the
-/// intervals of adhesion_loss and crack_band_softening miss their truth by 1-18 %, the confusable
-/// pair is not significant, the wrong input is invisible at coarse resolution). Run with
-/// `--ignored`.
+/// confusable pair is not significant, the wrong input is invisible at coarse resolution). Run
+/// with `--ignored`.
 #[test]
 #[ignore = "shortfalls at coarse resolution, see README Validation loop"]
 fn validation_loop_harder_cases() {
@@ -503,19 +516,6 @@ fn validation_loop_harder_cases() {
             fails.push(what);
         }
     };
-    let hidden = [
-        ("adhesion_loss 0.3", "adhesion_loss", "factor", 0.3, 1031),
-        // near the detection limit: an improvement a few times the controls' largest
-        (
-            "adhesion_loss 0.65 (near the limit)",
-            "adhesion_loss",
-            "factor",
-            0.65,
-            1041,
-        ),
-    ];
-    check_hidden(&mut check, &hidden);
-    case_third_effect(&mut check);
     case_confusable(&mut check);
     case_wrong_input(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
