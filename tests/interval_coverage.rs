@@ -20,13 +20,12 @@
 
 use fraglam::analysis::bounds::{self, Neutral};
 use fraglam::analysis::diagnose::{diagnose, DiagnoseOptions, Diagnosis};
-use fraglam::analysis::measurement::{normalise_conditions, Columns, MeasuredKind, Measurement};
-use fraglam::engine::{RunResult, Silent};
-use fraglam::input::{parse_spec, Plan};
+use fraglam::analysis::measurement::Measurement;
 use serde_json::{json, Value};
-use std::collections::HashMap;
-use std::sync::{Mutex, OnceLock};
 use std::time::Instant;
+
+mod common;
+use common::*;
 
 /// The hidden effects: (effect, parameter, true value).
 const HIDDEN: [(&str, &str, f64); 3] = [
@@ -38,108 +37,16 @@ const HIDDEN: [(&str, &str, f64); 3] = [
 const SPECIMENS: u64 = 4;
 const FIRST_SEED: u64 = 3001;
 
-const N50S: [f64; 2] = [10.0, 40.0];
-const DISPLACEMENT_MM: f64 = 4.0;
-/// Noise of the synthetic measurements, as a fraction of the curve's peak force.
-const NOISE: f64 = 0.02;
-/// Points per synthetic curve.
-const POINTS: usize = 60;
-
-/// splitmix64 + Box-Muller: seeded standard normal numbers.
-struct Normal(u64);
-
-impl Normal {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn sample(&mut self) -> f64 {
-        let (u1, u2) = (self.uniform(), self.uniform());
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
-
-type Cache = Mutex<HashMap<String, RunResult>>;
-static CACHE: OnceLock<Cache> = OnceLock::new();
-
-/// The engine through an in-memory cache keyed by the canonical plan (as the service's cache):
-/// the model ensemble and the controls are shared by every diagnosis.
-fn simulate(plan: &Plan) -> Result<RunResult, String> {
-    let key = plan.canonical_json();
-    let cache = CACHE.get_or_init(Default::default);
-    if let Some(r) = cache.lock().unwrap().get(&key) {
-        return Ok(r.clone());
-    }
-    let r = fraglam::engine::run(plan, &mut Silent).map_err(|e| e.to_string())?;
-    cache.lock().unwrap().insert(key, r.clone());
-    Ok(r)
-}
-
-fn mtct(n50: f64) -> Value {
-    json!({"test": "mtct", "resolution": "coarse", "displacement_mm": DISPLACEMENT_MM, "n50": n50})
-}
-
-/// The PVB-only uniaxial tension curve of the third validation case (25 mm gauge to 10 mm).
-fn ut() -> Value {
-    json!({"test": "ut", "resolution": "coarse", "displacement_mm": 10.0})
-}
-
-/// One synthetic curve as `tests/validation.rs` makes it: the specimen (`truth` merged into the
-/// spec, packing `seed`) with noise; the conditions are the nominal ones; the uncertainty is
-/// estimated from the scatter.
-fn measurement(cond: &Value, truth: &Value, seed: u64) -> Measurement {
-    let disp = cond["displacement_mm"].as_f64().unwrap();
-    let mut spec = cond.clone();
-    for (k, v) in truth.as_object().unwrap() {
-        spec[k] = v.clone();
-    }
-    spec["seed"] = json!(seed);
-    spec["snapshots"] = json!(0);
-    let r = simulate(&parse_spec(&spec).unwrap()).unwrap();
-    let (xs, fs) = (&r.curve.displacement_mm, &r.curve.force_n);
-    let peak = fs.iter().cloned().fold(0.0, f64::max);
-    let mut rng = Normal(seed.wrapping_mul(7919));
-    let x: Vec<f64> = (1..=POINTS)
-        .map(|k| k as f64 * disp / POINTS as f64)
-        .collect();
-    let y: Vec<f64> = x
-        .iter()
-        .map(|&x| {
-            let j = xs.partition_point(|&v| v <= x).clamp(1, xs.len() - 1);
-            let f = fs[j - 1] + (fs[j] - fs[j - 1]) * (x - xs[j - 1]) / (xs[j] - xs[j - 1]);
-            f + NOISE * peak * rng.sample()
-        })
-        .collect();
-    let cols = Columns {
-        kind: MeasuredKind::Curve,
-        x_name: "displacement_mm".into(),
-        y_name: "force_n".into(),
-        x,
-        y,
-        sd: None,
-    };
-    let name = match cond["n50"].as_f64() {
-        Some(n) => format!("N50 {n}"),
-        None => cond["test"].as_str().unwrap().to_uppercase(),
-    };
-    let c = normalise_conditions(cond).unwrap();
-    Measurement::new(&name, c, cols, None).unwrap()
-}
-
 /// The MTCT curves at N50 10 and 40 on seeds seed, seed + 1; with `with_ut` also the PVB-only
 /// UT curve on seed + 2 (the effect's change reaches it).
 fn study(truth: &Value, seed: u64, with_ut: bool) -> Vec<Measurement> {
     let mut ms: Vec<Measurement> = N50S
         .iter()
         .enumerate()
-        .map(|(i, &n50)| measurement(&mtct(n50), truth, seed + i as u64))
+        .map(|(i, &n50)| measurement(&conditions(n50), truth, seed + i as u64))
         .collect();
     if with_ut {
-        ms.push(measurement(&ut(), truth, seed + 2));
+        ms.push(measurement(&ut_conditions(), truth, seed + 2));
     }
     ms
 }
