@@ -19,7 +19,7 @@
 //! own hidden-effect specimens and prints the interval before (statistical part) and after.
 
 use fraglam::analysis::bounds::{self, Neutral};
-use fraglam::analysis::diagnose::{diagnose, DiagnoseOptions, Diagnosis};
+use fraglam::analysis::diagnose::{diagnose, Diagnosis};
 use fraglam::analysis::measurement::Measurement;
 use serde_json::{json, Value};
 use std::time::Instant;
@@ -49,16 +49,6 @@ fn study(truth: &Value, seed: u64, with_ut: bool) -> Vec<Measurement> {
         ms.push(measurement(&ut_conditions(), truth, seed + 2));
     }
     ms
-}
-
-/// The validation loop's coarse search settings (`tests/validation.rs`).
-fn options() -> DiagnoseOptions {
-    DiagnoseOptions {
-        grid_points: Some(4),
-        refine_iterations: Some(3),
-        refine_top: Some(2),
-        ..Default::default()
-    }
 }
 
 /// Smallest count c of n with P(X < c | n, p) >= 0.05: fewer covering than c rejects coverage p.

@@ -19,7 +19,7 @@
 
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
-use fraglam::analysis::diagnose::{diagnose, CandidateResult, DiagnoseOptions, Diagnosis};
+use fraglam::analysis::diagnose::{diagnose, CandidateResult, Diagnosis};
 use fraglam::analysis::measurement::Measurement;
 use fraglam::analysis::verdict::VerdictKind;
 use fraglam::input::parse_spec;
@@ -110,16 +110,6 @@ fn study_with_ut(truth: &Value, seed0: u64) -> Vec<Measurement> {
         seed0 + 2,
     ));
     ms
-}
-
-/// Coarse search settings for CI (defaults otherwise: 3 model seeds, all effects and inputs).
-fn options() -> DiagnoseOptions {
-    DiagnoseOptions {
-        grid_points: Some(4),
-        refine_iterations: Some(3),
-        refine_top: Some(2),
-        ..Default::default()
-    }
 }
 
 fn run_case(label: &str, truth: &Value, seed0: u64) -> Diagnosis {

@@ -5,6 +5,7 @@
 //! estimates it from the scatter). Written apart from `src/analysis/null.rs` on purpose: the tests
 //! make their measurements independently of the code under test.
 
+use fraglam::analysis::diagnose::DiagnoseOptions;
 use fraglam::analysis::measurement::{normalise_conditions, Columns, MeasuredKind, Measurement};
 use fraglam::engine::{RunResult, Silent};
 use fraglam::input::{parse_spec, Plan};
@@ -142,4 +143,14 @@ pub fn unequal_cracks(n50: f64, f: f64) -> Vec<f64> {
         x.push(x.last().unwrap() + g);
     }
     x
+}
+
+/// Coarse search settings of the validation loop, shared by both tests (defaults otherwise: 3 model seeds, all effects and inputs).
+pub fn options() -> DiagnoseOptions {
+    DiagnoseOptions {
+        grid_points: Some(4),
+        refine_iterations: Some(3),
+        refine_top: Some(2),
+        ..Default::default()
+    }
 }
