@@ -385,3 +385,89 @@ async fn service_runs_a_sweep_through_slurm_caches_it_and_cancels_arrays() {
     state.begin_shutdown();
     workers.join();
 }
+
+/// Ctrl-C on `fraglam sweep --executor slurm` cancels the array: nothing of it stays in the
+/// queue, the unfinished cases end as "cancelled" in sweep.json, and the command fails.
+#[test]
+fn ctrl_c_on_a_slurm_sweep_cancels_its_array() {
+    if !cluster_up("ctrl_c_on_a_slurm_sweep") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("grid.json");
+    // long enough (50 mm, four cases, one at a time) to be running when SIGINT arrives
+    let mut long = grid();
+    long["base"]["displacement_mm"] = json!(50);
+    std::fs::write(&g, long.to_string()).unwrap();
+    let out = dir.path().join("out");
+    let mut child = Command::new(BIN)
+        .arg("sweep")
+        .arg(&g)
+        .arg("--out")
+        .arg(&out)
+        .args(["--executor", "slurm", "--max-parallel", "1", "--time", "10"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        use std::io::BufRead;
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if let Some(id) = line
+                .strip_prefix("sweep: Slurm array ")
+                .and_then(|r| r.split_whitespace().next())
+            {
+                let _ = tx.send(id.to_string());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let job = rx.recv_timeout(WAIT).expect("no Slurm array submitted");
+    // SAFETY: plain kill(2) on our own child
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let t = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(t.elapsed() < WAIT, "the sweep did not stop after SIGINT");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let log = reader.join().unwrap();
+    assert!(!status.success(), "an interrupted sweep must fail: {log}");
+    assert!(log.contains("cancelled"), "{log}");
+    let summary = read(&out.join("sweep.json"));
+    assert!(
+        summary["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c["status"] == "failed"
+                && c["error"].as_str().is_some_and(|e| e.contains("cancelled"))),
+        "{summary}"
+    );
+    // scancel is asynchronous: the array leaves the queue within a few seconds
+    let t = Instant::now();
+    loop {
+        let q = Command::new("squeue")
+            .args(["-h", "-j", &job, "-o", "%i"])
+            .output()
+            .unwrap();
+        if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
+            break;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(60),
+            "array {job} still queued after Ctrl-C: {}",
+            String::from_utf8_lossy(&q.stdout)
+        );
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}

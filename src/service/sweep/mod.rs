@@ -6,6 +6,7 @@
 //! Used by the sweep routes and by `fraglam sweep` (no server).
 
 pub mod executor;
+mod interrupt;
 pub mod stats;
 pub mod table;
 
@@ -803,7 +804,23 @@ pub fn run_cli(o: &CliOptions) -> Result<(), String> {
             }
         }
     };
-    let control = || Control::Continue;
+    // Ctrl-C cancels a Slurm array instead of leaving it queued (`interrupt`)
+    if matches!(exec, Executor::Slurm(_)) {
+        if interrupt::install() {
+            eprintln!("sweep: Ctrl-C cancels the array (scancel); a second Ctrl-C exits at once");
+        } else {
+            eprintln!(
+                "sweep: cannot catch Ctrl-C here: an interrupted sweep leaves its array queued"
+            );
+        }
+    }
+    let control = || {
+        if interrupt::requested() {
+            Control::Cancel
+        } else {
+            Control::Continue
+        }
+    };
     let outcomes_run = exec.run_plans(
         &run,
         &o.out,
