@@ -106,7 +106,7 @@ fn blocks_avx2<A, F, O>(
     mut one: O,
 ) where
     A: Fn(u8) -> bool,
-    F: Fn(&Split, &[BondCore], &[BondExt], &[u8], &mut bond_simd::Lanes) -> u32,
+    F: Fn(&[BondCore], &[BondExt], &[u8], &mut bond_simd::Lanes) -> u32,
     O: FnMut(&mut Split, &mut RunAcc, &mut Broken, &BondCore, &mut BondExt, &mut u8, &Centre),
 {
     let n = core.len().min(ext.len()).min(state.len());
@@ -118,7 +118,7 @@ fn blocks_avx2<A, F, O>(
         let groups = (b1 - b0).div_ceil(4);
         for (g, l) in lanes[..groups].iter_mut().enumerate() {
             let (a, z) = (b0 + 4 * g, (b0 + 4 * g + 4).min(b1));
-            four(p, &core[a..z], &ext[a..z], &state[a..z], l);
+            four(&core[a..z], &ext[a..z], &state[a..z], l);
         }
         for (g, l) in lanes[..groups].iter().enumerate() {
             let (a, z) = (b0 + 4 * g, (b0 + 4 * g + 4).min(b1));
@@ -167,10 +167,14 @@ impl World {
         self.broken_count += broke;
     }
 
-    /// `bond_forces` with the soft and parallel bonds four at a time in AVX2 vectors.
+    /// `bond_forces` with the soft and parallel bonds four at a time in AVX2 vectors, on the
+    /// particles' kinematics packed one line per particle (`bond_simd::KinRows`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn bond_forces_avx2(&mut self) {
+        if !(self.bonds.soft.is_empty() && self.bonds.parallel.is_empty()) {
+            self.kin.pack(&Split::new(&mut self.particles));
+        }
         let mut acc = RunAcc::EMPTY;
         let broke = self.soft_bond_forces_avx2(&mut acc) + self.parallel_bond_forces_avx2(&mut acc);
         acc.flush(&mut Split::new(&mut self.particles));
@@ -227,6 +231,7 @@ impl World {
             ..
         } = &mut self.bonds;
         let mut p = Split::new(&mut self.particles);
+        let kin = &self.kin;
         let mut out = Broken {
             freed: &mut self.freed,
             count: 0,
@@ -238,7 +243,7 @@ impl World {
             &mut out,
             (&core[r.clone()], &mut ext[r.clone()], &mut state[r]),
             bond::carries_load,
-            |p, c, e, st, l| bond_simd::soft4(p, c, e, st, dt, &law, l),
+            |c, e, st, l| bond_simd::soft4(kin, c, e, st, dt, &law, l),
             |p, acc, out, c, e, st, g| soft_one(p, acc, out, c, e, st, g, dt, &law),
         );
         out.count
@@ -290,6 +295,7 @@ impl World {
             ..
         } = &mut self.bonds;
         let mut p = Split::new(&mut self.particles);
+        let kin = &self.kin;
         let mut out = Broken {
             freed: &mut self.freed,
             count: 0,
@@ -301,7 +307,7 @@ impl World {
             &mut out,
             (&core[r.clone()], &mut ext[r.clone()], &mut state[r]),
             |st| st == bond::INTACT,
-            |p, c, e, st, l| bond_simd::parallel4(p, c, e, st, dt, mcf, l),
+            |c, e, st, l| bond_simd::parallel4(kin, c, e, st, dt, mcf, l),
             |p, acc, out, c, e, st, g| parallel_one(p, acc, out, c, e, st, g, dt, mcf),
         );
         out.count

@@ -20,8 +20,12 @@
 //! order (`RunAcc::add`), as in the scalar kernel.
 //!
 //! The bond records are read in place (`BondCore` 4 words, `BondExt` 13 words apart, both
-//! `repr(C)`), two neighbouring fields at a time by 16-byte loads and a transpose; the particle
-//! arrays are gathered at the bonds' i and j.
+//! `repr(C)`), two neighbouring fields at a time by 16-byte loads and a transpose. The particles'
+//! kinematics are read from their packed rows (`KinRows`: x, y, vx, vy, omega, angle of one
+//! particle in one 64-byte line, copied from the particle arrays at the start of the bond
+//! forces), in the same way: three 16-byte pairs per particle and a transpose, instead of twelve
+//! gathers from six arrays per group of four (AVX2 gathers are slow, on AMD Zen especially, and
+//! each touched six cache lines per particle). The copies are the same values, so the same bits.
 
 use std::arch::x86_64::*;
 use std::mem::{offset_of, size_of};
@@ -67,43 +71,119 @@ const _: () = assert!(KN_A == D0 + 1 && KN_I == KS_A + 1 && RBAR_OVER_I == INV_A
 const _: () = assert!(TEN == RBAR + 1 && COH == TEN + 1 && TAN_PHI == COH + 1 && FS == TAN_PHI + 1);
 const _: () = assert!(ARM_I == PAR_T + 1 && ARM_I + 1 == EXT_WORDS);
 
-/// Four bond records: their particle indices and base pointers for the field gathers.
+/// One particle's kinematics for the AVX2 bond kernels, one cache line: x, y (mm), vx, vy
+/// (mm/s), omega (rad/s), angle (rad), two unused words. The field pairs (x, y), (vx, vy),
+/// (omega, angle) are neighbours: the kernels load them two at a time.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub(super) struct KinRow([f64; 8]);
+
+/// Word offsets in a `KinRow`.
+const KX: usize = 0;
+const KVX: usize = 2;
+const KW: usize = 4;
+
+/// The packed kinematics of every particle (`KinRow`), refreshed from the particle arrays by
+/// `pack` at the start of each step's bond forces: nothing else writes it, and nothing reads it
+/// but the AVX2 bond kernels of the same step, so it can never be stale. Kept between steps for
+/// its capacity only (no allocation per step).
+#[derive(Debug, Clone, Default)]
+pub(super) struct KinRows {
+    rows: Vec<KinRow>,
+}
+
+impl KinRows {
+    /// Copy x, y, vx, vy, omega and angle of every particle into its row (four particles at a
+    /// time: six 4-wide loads, a 4 x 4 and a 4 x 2 transpose, 32- and 16-byte stores).
+    #[target_feature(enable = "avx2")]
+    pub(super) fn pack(&mut self, s: &Split) {
+        let n = s.x.len();
+        if self.rows.len() != n {
+            self.rows.resize(n, KinRow::default());
+        }
+        let (x, y, vx, vy, w, th) = (s.x, s.y, s.vx, s.vy, s.w, &s.th[..n]);
+        let (x, y, vx, vy, w) = (&x[..n], &y[..n], &vx[..n], &vy[..n], &w[..n]);
+        let rows = &mut self.rows[..n];
+        let n4 = n - n % 4;
+        let ld = |a: &[f64], k: usize| {
+            let a = &a[k..k + 4];
+            // SAFETY: four elements
+            unsafe { _mm256_loadu_pd(a.as_ptr()) }
+        };
+        for k in (0..n4).step_by(4) {
+            let (a, b, c, d) = (ld(x, k), ld(y, k), ld(vx, k), ld(vy, k));
+            // 4 x 4 transpose of (x, y, vx, vy)
+            let (ab0, ab1) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+            let (cd0, cd1) = (_mm256_unpacklo_pd(c, d), _mm256_unpackhi_pd(c, d));
+            let r0 = _mm256_permute2f128_pd::<0x20>(ab0, cd0);
+            let r1 = _mm256_permute2f128_pd::<0x20>(ab1, cd1);
+            let r2 = _mm256_permute2f128_pd::<0x31>(ab0, cd0);
+            let r3 = _mm256_permute2f128_pd::<0x31>(ab1, cd1);
+            // (omega, angle) pairs: [w0 t0 w2 t2], [w1 t1 w3 t3]
+            let (e, f) = (ld(w, k), ld(th, k));
+            let (ef0, ef1) = (_mm256_unpacklo_pd(e, f), _mm256_unpackhi_pd(e, f));
+            let rs = &mut rows[k..k + 4];
+            let base = rs.as_mut_ptr();
+            // SAFETY: each store writes within one row of `rs` (8 words; 4 + 2 written), and
+            // the rows are 64-byte aligned (`KinRow`), as the aligned 32- and 16-byte stores need
+            unsafe {
+                let p = |l: usize| base.add(l) as *mut f64;
+                _mm256_store_pd(p(0), r0);
+                _mm256_store_pd(p(1), r1);
+                _mm256_store_pd(p(2), r2);
+                _mm256_store_pd(p(3), r3);
+                _mm_store_pd(p(0).add(KW), _mm256_castpd256_pd128(ef0));
+                _mm_store_pd(p(1).add(KW), _mm256_castpd256_pd128(ef1));
+                _mm_store_pd(p(2).add(KW), _mm256_extractf128_pd::<1>(ef0));
+                _mm_store_pd(p(3).add(KW), _mm256_extractf128_pd::<1>(ef1));
+            }
+        }
+        for k in n4..n {
+            let r = &mut rows[k].0;
+            (r[KX], r[KX + 1], r[KVX], r[KVX + 1]) = (x[k], y[k], vx[k], vy[k]);
+            (r[KW], r[KW + 1]) = (w[k], th[k]);
+        }
+    }
+}
+
+/// Four bond records: their particles' kinematic rows and base pointers for the field loads.
 struct Block {
-    i: __m128i,
-    j: __m128i,
+    ri: [*const f64; 4],
+    rj: [*const f64; 4],
     core: *const f64,
     ext: *const f64,
 }
 
 impl Block {
     /// The four bonds `core[..4]`, `ext[..4]`, or None if a slice is short or an index is out of
-    /// the particle arrays (the scalar kernel then reports it).
+    /// the rows (the scalar kernel then reports it).
     #[inline(always)]
-    fn new(core: &[BondCore], ext: &[BondExt], n: usize) -> Option<Block> {
+    fn new(core: &[BondCore], ext: &[BondExt], kin: &KinRows) -> Option<Block> {
         let (c, _) = (core.get(..4)?, ext.get(..4)?);
-        let mut ij = [0i32; 8];
-        let mut inside = n <= i32::MAX as usize;
-        for (l, b) in c.iter().enumerate() {
-            // one branch for the four (the indices are nearly always in range)
-            inside &= (b.i as usize) < n && (b.j as usize) < n;
-            (ij[l], ij[4 + l]) = (b.i as i32, b.j as i32);
-        }
-        if !inside {
+        let n = kin.rows.len();
+        // one branch for the four (the indices are nearly always in range)
+        let top = c.iter().fold(0, |m, b| m.max(b.i).max(b.j));
+        if top as usize >= n {
             return None;
         }
-        // SAFETY: plain loads of two 16-byte halves of a local array
-        let (i, j) = unsafe {
-            (
-                _mm_loadu_si128(ij.as_ptr() as *const __m128i),
-                _mm_loadu_si128(ij.as_ptr().add(4) as *const __m128i),
-            )
-        };
+        let base = kin.rows.as_ptr() as *const f64;
+        // SAFETY: every index is below the row count (checked above): in-bounds row pointers
+        let row = |k: u32| unsafe { base.add(8 * k as usize) };
         Some(Block {
-            i,
-            j,
+            ri: [row(c[0].i), row(c[1].i), row(c[2].i), row(c[3].i)],
+            rj: [row(c[0].j), row(c[1].j), row(c[2].j), row(c[3].j)],
             core: core.as_ptr() as *const f64,
             ext: ext.as_ptr() as *const f64,
         })
+    }
+
+    /// Kinematic words w and w + 1 of the four particles i (`rows` = `self.ri`) or j.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn kin2(rows: &[*const f64; 4], w: usize) -> (__m256d, __m256d) {
+        assert!(w + 1 < 8);
+        // SAFETY: `new` made each pointer the start of a row of 8 words
+        unsafe { rows4(rows, w) }
     }
 
     /// Fields at words w and w + 1 of the four `BondCore` records.
@@ -147,12 +227,25 @@ unsafe fn pair(base: *const f64, stride: usize, w: usize) -> (__m256d, __m256d) 
     (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
 }
 
-/// `a[idx]` for four indices checked against `a.len()` by `Block::new`.
+/// Words w and w + 1 of four rows at arbitrary addresses, as `pair` does for evenly spaced
+/// records.
+///
+/// SAFETY: each pointer has words w and w + 1 readable.
 #[target_feature(enable = "avx2")]
 #[inline]
-fn at(a: &[f64], idx: __m128i) -> __m256d {
-    // SAFETY: every index is below the common length of the `Split` arrays (`Block::new`)
-    unsafe { _mm256_i32gather_pd::<8>(a.as_ptr(), idx) }
+unsafe fn rows4(r: &[*const f64; 4], w: usize) -> (__m256d, __m256d) {
+    // SAFETY: the caller's contract
+    let (r0, r1, r2, r3) = unsafe {
+        (
+            _mm_loadu_pd(r[0].add(w)),
+            _mm_loadu_pd(r[1].add(w)),
+            _mm_loadu_pd(r[2].add(w)),
+            _mm_loadu_pd(r[3].add(w)),
+        )
+    };
+    let a = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(r0), r2);
+    let b = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(r1), r3);
+    (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
 }
 
 #[target_feature(enable = "avx2")]
@@ -174,10 +267,10 @@ struct Geo {
 
 #[target_feature(enable = "avx2")]
 #[inline]
-fn geometry(s: &Split, b: &Block, arm_i: __m256d, dt: f64) -> Geo {
-    let (i, j) = (b.i, b.j);
-    let dx = _mm256_sub_pd(at(s.x, j), at(s.x, i));
-    let dy = _mm256_sub_pd(at(s.y, j), at(s.y, i));
+fn geometry(b: &Block, arm_i: __m256d, dt: f64) -> Geo {
+    let ((xi, yi), (xj, yj)) = (Block::kin2(&b.ri, KX), Block::kin2(&b.rj, KX));
+    let dx = _mm256_sub_pd(xj, xi);
+    let dy = _mm256_sub_pd(yj, yi);
     let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
     // f64::max(d, 1e-12) gives 1e-12 for a NaN d, as maxpd with the constant second
     let d = _mm256_max_pd(_mm256_sqrt_pd(d2), _mm256_set1_pd(1e-12));
@@ -185,15 +278,16 @@ fn geometry(s: &Split, b: &Block, arm_i: __m256d, dt: f64) -> Geo {
     let (nx, ny) = (_mm256_mul_pd(dx, inv_d), _mm256_mul_pd(dy, inv_d));
     let li = _mm256_mul_pd(d, arm_i);
     let lj = _mm256_sub_pd(d, li);
-    let (wi, wj) = (at(s.w, i), at(s.w, j));
+    let ((wi, thi), (wj, thj)) = (Block::kin2(&b.ri, KW), Block::kin2(&b.rj, KW));
+    let ((vxi, vyi), (vxj, vyj)) = (Block::kin2(&b.ri, KVX), Block::kin2(&b.rj, KVX));
     let (wli, wlj) = (_mm256_mul_pd(wi, li), _mm256_mul_pd(wj, lj));
     let dvx = _mm256_sub_pd(
-        _mm256_add_pd(at(s.vx, j), _mm256_mul_pd(wlj, ny)),
-        _mm256_sub_pd(at(s.vx, i), _mm256_mul_pd(wli, ny)),
+        _mm256_add_pd(vxj, _mm256_mul_pd(wlj, ny)),
+        _mm256_sub_pd(vxi, _mm256_mul_pd(wli, ny)),
     );
     let dvy = _mm256_sub_pd(
-        _mm256_sub_pd(at(s.vy, j), _mm256_mul_pd(wlj, nx)),
-        _mm256_add_pd(at(s.vy, i), _mm256_mul_pd(wli, nx)),
+        _mm256_sub_pd(vyj, _mm256_mul_pd(wlj, nx)),
+        _mm256_add_pd(vyi, _mm256_mul_pd(wli, nx)),
     );
     let neg_dvx = _mm256_xor_pd(dvx, _mm256_set1_pd(-0.0));
     let vt = _mm256_add_pd(_mm256_mul_pd(neg_dvx, ny), _mm256_mul_pd(dvy, nx));
@@ -204,7 +298,7 @@ fn geometry(s: &Split, b: &Block, arm_i: __m256d, dt: f64) -> Geo {
         li,
         lj,
         dus: _mm256_mul_pd(vt, _mm256_set1_pd(dt)),
-        theta: _mm256_sub_pd(at(s.th, j), at(s.th, i)),
+        theta: _mm256_sub_pd(thj, thi),
     }
 }
 
@@ -265,7 +359,7 @@ fn finish(
 /// the new shear forces.
 #[target_feature(enable = "avx2")]
 pub(super) fn soft4(
-    s: &Split,
+    kin: &KinRows,
     core: &[BondCore],
     ext: &[BondExt],
     state: &[u8],
@@ -278,11 +372,11 @@ pub(super) fn soft4(
     if intact == 0 {
         return 0;
     }
-    let Some(b) = Block::new(core, ext, s.x.len()) else {
+    let Some(b) = Block::new(core, ext, kin) else {
         return 0;
     };
     let (par_t, arm_i) = b.ext2(PAR_T);
-    let g = geometry(s, &b, arm_i, dt);
+    let g = geometry(&b, arm_i, dt);
     let (d0, kn_a) = b.core2(D0);
     let (ks_a, kn_i) = b.ext2(KS_A);
     let (_, inv_area) = b.ext2(INV_AREA - 1);
@@ -316,7 +410,7 @@ pub(super) fn soft4(
 /// failing ones.
 #[target_feature(enable = "avx2")]
 pub(super) fn parallel4(
-    s: &Split,
+    kin: &KinRows,
     core: &[BondCore],
     ext: &[BondExt],
     state: &[u8],
@@ -329,11 +423,11 @@ pub(super) fn parallel4(
     if intact == 0 {
         return 0;
     }
-    let Some(b) = Block::new(core, ext, s.x.len()) else {
+    let Some(b) = Block::new(core, ext, kin) else {
         return 0;
     };
     let (_, arm_i) = b.ext2(PAR_T);
-    let g = geometry(s, &b, arm_i, dt);
+    let g = geometry(&b, arm_i, dt);
     let (d0, kn_a) = b.core2(D0);
     let (ks_a, kn_i) = b.ext2(KS_A);
     let (inv_area, rbar_over_i) = b.ext2(INV_AREA);

@@ -118,6 +118,10 @@ pub struct World {
     /// CPU has AVX2.
     /// They give the bits of the scalar kernels, so this changes the speed only.
     simd: bool,
+    /// The particles' kinematics packed one cache line per particle for the AVX2 bond kernels
+    /// (`bond_simd::KinRows`), refreshed at the start of each step's bond forces.
+    #[cfg(target_arch = "x86_64")]
+    kin: bond_simd::KinRows,
 }
 
 impl World {
