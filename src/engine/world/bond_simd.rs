@@ -449,3 +449,55 @@ pub(super) fn parallel4(
     );
     finish(out, intact, exit, &g, t, fs, m)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::world::{Kinematics, Material, Particles, NO_SHEET};
+
+    /// `KinRows::pack` copies every particle's x, y, vx, vy, omega and angle bit for bit into
+    /// its row, in the 4-wide body and in the scalar tail (n = 4 k + 0 ... 3), and follows a
+    /// change of the particle count.
+    #[test]
+    fn packed_rows_hold_the_particle_arrays() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: the packed rows are not used");
+            return;
+        }
+        let mut rows = KinRows::default();
+        for n in [0usize, 1, 3, 4, 5, 6, 7, 8, 13] {
+            let mut p = Particles::default();
+            for k in 0..n {
+                let k = p.push(
+                    1.0 + k as f64,
+                    -2.0 * k as f64,
+                    0.1,
+                    1.0,
+                    1.0,
+                    Material::Pvb,
+                    Kinematics::Dynamic,
+                    NO_SHEET,
+                ) as usize;
+                p.vx[k] = 0.1 + k as f64;
+                p.vy[k] = -0.3 * k as f64;
+                p.omega[k] = 7.0 + k as f64;
+                p.angle[k] = 1e-3 * k as f64 - 0.5;
+            }
+            let want: Vec<[f64; 6]> = (0..n)
+                .map(|k| [p.x[k], p.y[k], p.vx[k], p.vy[k], p.omega[k], p.angle[k]])
+                .collect();
+            // SAFETY: AVX2 checked above
+            unsafe { rows.pack(&Split::new(&mut p)) };
+            assert_eq!(rows.rows.len(), n);
+            for (k, w) in want.iter().enumerate() {
+                let r = &rows.rows[k].0;
+                let got = [r[KX], r[KX + 1], r[KVX], r[KVX + 1], r[KW], r[KW + 1]];
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    w.map(f64::to_bits),
+                    "n {n} particle {k}"
+                );
+            }
+        }
+    }
+}
