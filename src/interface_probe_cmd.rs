@@ -32,9 +32,51 @@ pub struct InterfaceProbeArgs {
     /// Only this interface (bumpy or smooth) [default: both].
     #[arg(long)]
     only: Option<String>,
-    /// Print the recorded curves too.
+    /// Print the recorded curves too (with `--account`: every interface bond broken in the
+    /// window, with its loading at the step before).
     #[arg(long)]
     curves: bool,
+    /// Also probe mixed-mode loading at these angles from the face, deg (comma-separated; 0 is
+    /// mode II, 90 mode I): the top fragment moves along (cos psi, sin psi).
+    #[arg(long, value_delimiter = ',')]
+    mixed_deg: Vec<f64>,
+    /// Only the mixed-mode probes (skip modes I and II).
+    #[arg(long)]
+    mixed_only: bool,
+    /// Instead of the probe: the interface accounts of a laminate run of `--spec` (e.g.
+    /// `{"test":"tct","displacement_mm":30}`) on each interface and seed: energy released by the
+    /// interface bonds per mode, friction, the rest, per debonded area, over the second half of
+    /// the travel, and the loading of the bonds at the step before they broke
+    /// (`interface_probe::debond_account`).
+    #[arg(long)]
+    account: bool,
+}
+
+/// `--account`: the debond accounts of `base` on each interface and seed.
+fn accounts(
+    a: &InterfaceProbeArgs,
+    base: &serde_json::Value,
+    faces: &[(&str, GlassFace)],
+) -> Result<serde_json::Value, String> {
+    let mut out = serde_json::Map::new();
+    for (name, _) in faces {
+        let mut per_seed = Vec::new();
+        for seed in 1..=a.seeds {
+            let mut spec = base.clone();
+            spec["seed"] = json!(seed);
+            if !spec["interface"].is_object() {
+                spec["interface"] = json!({});
+            }
+            spec["interface"]["shape"] = json!(name);
+            let plan = fraglam::input::parse_spec(&spec).map_err(|e| e.to_string())?;
+            let acc =
+                interface_probe::debond_account(&plan, a.curves).map_err(|e| e.to_string())?;
+            per_seed.push(json!(acc));
+        }
+        out.insert(name.to_string(), json!(per_seed));
+    }
+    out.insert("spec".into(), base.clone());
+    Ok(serde_json::Value::Object(out))
 }
 
 fn summary(rs: &[Response]) -> serde_json::Value {
@@ -50,6 +92,10 @@ fn summary(rs: &[Response]) -> serde_json::Value {
         "residual_ratio": f(&|r| r.residual_ratio),
         "bond_area_ratio": f(&|r| r.bond_area_ratio),
         "kinetic_ratio_max": f(&|r| r.kinetic_ratio_max),
+        "dissipation_n_mm": f(&|r| r.dissipation_n_mm),
+        "face_phase_deg_tension": f(&|r| r.mixity_tension.face_phase_deg[0]),
+        "face_phase_deg_shear": f(&|r| r.mixity_shear.face_phase_deg[0]),
+        "broken_shear_share": f(&|r| r.mixity_shear.count as f64 / (r.mixity_shear.count + r.mixity_tension.count).max(1) as f64),
         "per_seed": rs,
     })
 }
@@ -70,6 +116,14 @@ pub fn main(a: InterfaceProbeArgs) -> Result<(), String> {
         Some("smooth") => vec![("smooth", GlassFace::Smooth)],
         Some(o) => return Err(format!("--only must be bumpy or smooth, got {o}")),
     };
+    if a.account {
+        let out = accounts(&a, &base, &faces)?;
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?
+        );
+        return Ok(());
+    }
     let opts = ProbeOptions {
         length_mm: a.length_mm,
         speed_mm_s: a.speed_mm_s,
@@ -80,7 +134,18 @@ pub fn main(a: InterfaceProbeArgs) -> Result<(), String> {
     let mut means = std::collections::HashMap::new();
     for (name, face) in &faces {
         let mut per_mode = serde_json::Map::new();
-        for mode in [Mode::Normal, Mode::Shear] {
+        let mut modes: Vec<(String, Mode)> = if a.mixed_only {
+            Vec::new()
+        } else {
+            vec![("mode_i".into(), Mode::Normal), ("mode_ii".into(), Mode::Shear)]
+        };
+        for &angle_deg in &a.mixed_deg {
+            if !(0.0..=90.0).contains(&angle_deg) {
+                return Err(format!("--mixed-deg must be in [0, 90], got {angle_deg}"));
+            }
+            modes.push((format!("mixed_{angle_deg}"), Mode::Mixed { angle_deg }));
+        }
+        for (key, mode) in modes {
             let mut rs = Vec::new();
             let mut curves = Vec::new();
             for seed in 1..=a.seeds {
@@ -98,12 +163,8 @@ pub fn main(a: InterfaceProbeArgs) -> Result<(), String> {
             if a.curves {
                 s["curves"] = json!(curves);
             }
-            let key = match mode {
-                Mode::Normal => "mode_i",
-                Mode::Shear => "mode_ii",
-            };
-            means.insert((name.to_string(), key), s.clone());
-            per_mode.insert(key.into(), s);
+            means.insert((name.to_string(), key.clone()), s.clone());
+            per_mode.insert(key, s);
         }
         out.insert(name.to_string(), serde_json::Value::Object(per_mode));
     }
@@ -111,16 +172,19 @@ pub fn main(a: InterfaceProbeArgs) -> Result<(), String> {
         // bumpy / smooth in the same probe: the factors that homogenise the bumpy interface onto
         // the smooth wall
         let mut h = serde_json::Map::new();
-        for key in ["mode_i", "mode_ii"] {
-            let b = &means[&("bumpy".to_string(), key)];
-            let s = &means[&("smooth".to_string(), key)];
+        let mut keys: Vec<&String> = means.keys().map(|k| &k.1).collect();
+        keys.sort();
+        keys.dedup();
+        for key in keys {
+            let b = &means[&("bumpy".to_string(), key.clone())];
+            let s = &means[&("smooth".to_string(), key.clone())];
             let r = |q: &str| {
                 b[q]["mean"].as_f64().unwrap_or(f64::NAN)
                     / s[q]["mean"].as_f64().unwrap_or(f64::NAN)
             };
             h.insert(
                 key.into(),
-                json!({"stiffness": r("stiffness_n_mm3"), "contact_stiffness": r("contact_stiffness_n_mm3"), "peak": r("peak_mpa"), "energy": r("energy_n_mm"), "work": r("work_n_mm")}),
+                json!({"stiffness": r("stiffness_n_mm3"), "contact_stiffness": r("contact_stiffness_n_mm3"), "peak": r("peak_mpa"), "energy": r("energy_n_mm"), "work": r("work_n_mm"), "dissipation": r("dissipation_n_mm")}),
             );
         }
         out.insert("bumpy_over_smooth".into(), serde_json::Value::Object(h));

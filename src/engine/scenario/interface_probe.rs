@@ -45,13 +45,31 @@ use crate::engine::EngineError;
 use serde::Serialize;
 
 /// Direction of the probe's loading.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Mode {
     /// Pulled normal to the interface (opening).
     Normal,
     /// Sheared along it at a fixed gap (slip).
     Shear,
+    /// Moved along (cos psi, sin psi): slip and opening at once, in a fixed ratio tan psi
+    /// (psi from the face, deg: 0 is `Shear`, 90 `Normal`). The mixed-mode virtual test that
+    /// loads the interface at a stated mode mixity (module header).
+    Mixed { angle_deg: f64 },
+}
+
+impl Mode {
+    /// Unit direction (x along the face, y normal to it) of the top fragment's travel.
+    pub fn direction(&self) -> (f64, f64) {
+        match *self {
+            Mode::Normal => (0.0, 1.0),
+            Mode::Shear => (1.0, 0.0),
+            Mode::Mixed { angle_deg } => {
+                let a = angle_deg.to_radians();
+                (a.cos(), a.sin())
+            }
+        }
+    }
 }
 
 /// Probe geometry and loading.
@@ -107,6 +125,16 @@ pub struct Response {
     pub bond_area_ratio: f64,
     /// Largest kinetic energy over the work done so far, after 10 % of the travel.
     pub kinetic_ratio_max: f64,
+    /// Work of separation per unit debonded nominal area, N/mm: the work of the driven
+    /// fragment on its whole travel vector, less the strain and kinetic energy left at the end
+    /// of travel, i.e. everything dissipated (the bonds' released energy, the local damping of
+    /// the snaps that follow each break, friction) over the area debonded. The quantity a
+    /// laminate test's debond front consumes (docs/fidelity.md, section 9).
+    pub dissipation_n_mm: f64,
+    /// Loading of the interface bonds at the step before they broke (bonds broken in tension,
+    /// in shear), face frame and bond frame (`Mixity`).
+    pub mixity_tension: Mixity,
+    pub mixity_shear: Mixity,
 }
 
 /// Recorded curve of one run.
@@ -236,13 +264,12 @@ pub fn run(
     let mut e_bond: Vec<f64> = ibonds.iter().map(|&(b, _)| bond_energy(&w, b)).collect();
     let (mut released, mut broken_area) = (0.0, [0.0; 2]);
     let p0 = (w.particles.x.clone(), w.particles.y.clone());
-    let dir = match mode {
-        Mode::Normal => (0.0, 1.0),
-        Mode::Shear => (1.0, 0.0),
-    };
-    // rolling moves a bond's contact point along the face in mode II: + r theta on the bottom
-    // face (contact below the centre), - r theta on the top
-    let roll = if mode == Mode::Shear { 1.0 } else { 0.0 };
+    let dir = mode.direction();
+    // rolling moves a bond's contact point along the face by + r theta on the bottom face
+    // (contact below the centre), - r theta on the top: its share along the travel is dir.0
+    let roll = if mode == Mode::Normal { 0.0 } else { 1.0 };
+    let mut ledger = Ledger::new(&w);
+    let (se0, mut w_ext, mut f_top_last) = (w.strain_energy(), 0.0, (0.0, 0.0));
     let v = opts.speed_mm_s;
     let steps = (opts.travel_mm / v / dt).ceil() as u64;
     let every = (steps / opts.points.max(1) as u64).max(1);
@@ -264,6 +291,11 @@ pub fn run(
             since_rebuild = 0.0;
         }
         w.step(&mut no_effects);
+        ledger.update(&w);
+        // the driver's force on the top fragment balances the PVB's: -F_top, on (dx, dy)
+        let f_top = (-w.bodies[top].fx, -w.bodies[top].fy);
+        w_ext += 0.5 * ((f_top.0 + f_top_last.0) * dir.0 + (f_top.1 + f_top_last.1) * dir.1) * d;
+        f_top_last = f_top;
         for (n, &(b, sheet)) in ibonds.iter().enumerate() {
             if e_bond[n] < 0.0 {
                 continue;
@@ -323,6 +355,11 @@ pub fn run(
     resp.work_n_mm = work_n_mm;
     resp.debonded_fraction = debonded;
     resp.kinetic_ratio_max = ke_ratio;
+    resp.dissipation_n_mm =
+        (w_ext - (w.strain_energy() - se0) - w.kinetic_energy()) / (debonded * area).max(1e-300);
+    let (ten, she): (Vec<&AtBreak>, Vec<&AtBreak>) = ledger.broken.iter().partition(|b| !b.shear);
+    resp.mixity_tension = Mixity::of(&ten);
+    resp.mixity_shear = Mixity::of(&she);
     Ok((resp, curve))
 }
 
@@ -364,6 +401,9 @@ pub fn summarise(c: &Curve, bond_area_ratio: f64) -> Response {
         debonded_fraction: f64::NAN,
         bond_area_ratio,
         kinetic_ratio_max: f64::NAN,
+        dissipation_n_mm: f64::NAN,
+        mixity_tension: Mixity::of(&[]),
+        mixity_shear: Mixity::of(&[]),
     }
 }
 
@@ -379,6 +419,368 @@ pub fn fit_slope(pts: &[(f64, f64)]) -> f64 {
         (a.0 + (p.0 - mx) * (p.1 - my), a.1 + (p.0 - mx) * (p.0 - mx))
     });
     sxy / sxx
+}
+
+// ---------------------------------------------------------------------------------------------
+// Interface accounts of a laminate test (issue 14, docs/fidelity.md section 9): what the
+// interface bonds carry at the step before they break, the energy they release by failure mode,
+// and the frictional work of the unbonded contacts, measured in the TCT itself.
+// ---------------------------------------------------------------------------------------------
+
+/// What one interface bond carried at the step before it broke (stresses in MPa, energies in
+/// N mm). Bond frame: `normal_mpa` = T / A (tension > 0), `bending_mpa` = |M| R / I,
+/// `shear_mpa` = |fs| / A. Face frame (the glass face's normal is y): the bond's force on its
+/// PVB disk per bond area, `face_normal_mpa` pulling the disk towards the glass (> 0) and
+/// `face_shear_mpa` along x (signed: > 0 pulls the disk in +x).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct AtBreak {
+    pub x_mm: f64,
+    pub sheet: u8,
+    /// Broke in shear (Mohr-Coulomb, the cohesion) rather than in tension.
+    pub shear: bool,
+    pub area_mm2: f64,
+    pub normal_mpa: f64,
+    pub bending_mpa: f64,
+    pub shear_mpa: f64,
+    pub face_normal_mpa: f64,
+    pub face_shear_mpa: f64,
+    /// Elastic energy (normal, bending, shear), N mm.
+    pub energy_n_mm: [f64; 3],
+}
+
+/// Loading of an intact parallel bond `b` now (`AtBreak` without the failure mode).
+fn bond_load(w: &World, b: usize, sheet: u8) -> AtBreak {
+    let (c, x, p) = (&w.bonds.core[b], &w.bonds.ext[b], &w.particles);
+    let (i, j) = (c.i as usize, c.j as usize);
+    let (dx, dy) = (p.x[j] - p.x[i], p.y[j] - p.y[i]);
+    let d = dx.hypot(dy).max(1e-12);
+    let (nx, ny) = (dx / d, dy / d);
+    let t = c.kn_a * (d - c.d0);
+    let th = p.angle[j] - p.angle[i];
+    let m = x.kn_i * th;
+    // force on j (`RunAcc::apply`): tension pulls j towards i, fs along (-ny, nx)
+    let (fxj, fyj) = (-t * nx - x.fs * ny, -t * ny + x.fs * nx);
+    let (fx, fy) = if p.material[j] == Material::Pvb {
+        (fxj, fyj)
+    } else {
+        (-fxj, -fyj)
+    };
+    // the PVB lies above the bottom sheet's face (+y), below the top's
+    let side = if sheet == 0 { 1.0 } else { -1.0 };
+    let pvb = if p.material[j] == Material::Pvb { j } else { i };
+    AtBreak {
+        x_mm: p.x[pvb],
+        sheet,
+        shear: false,
+        area_mm2: x.area,
+        normal_mpa: t * x.inv_area,
+        bending_mpa: m.abs() * x.rbar_over_i,
+        shear_mpa: x.fs.abs() * x.inv_area,
+        face_normal_mpa: -side * fy * x.inv_area,
+        face_shear_mpa: fx * x.inv_area,
+        energy_n_mm: [
+            0.5 * c.kn_a * (d - c.d0).powi(2),
+            0.5 * x.kn_i * th * th,
+            if x.ks_a > 0.0 {
+                0.5 * x.fs * x.fs / x.ks_a
+            } else {
+                0.0
+            },
+        ],
+    }
+}
+
+/// The interface bonds of a world followed step by step: each intact bond's loading is kept
+/// from the last step, so when a bond is found broken its loading at the step before is known.
+pub struct Ledger {
+    bonds: Vec<(usize, u8)>,
+    last: Vec<Option<AtBreak>>,
+    /// Every interface bond broken so far, in the order found.
+    pub broken: Vec<AtBreak>,
+}
+
+impl Ledger {
+    pub fn new(w: &World) -> Ledger {
+        let bonds = interface_bonds(w);
+        let last = bonds
+            .iter()
+            .map(|&(b, s)| bond::carries_load(w.bonds.state[b]).then(|| bond_load(w, b, s)))
+            .collect();
+        Ledger {
+            bonds,
+            last,
+            broken: Vec::new(),
+        }
+    }
+
+    /// Call after each step: records the bonds that broke in it; returns how many.
+    pub fn update(&mut self, w: &World) -> usize {
+        let mut n = 0;
+        for (k, &(b, s)) in self.bonds.iter().enumerate() {
+            let Some(prev) = self.last[k] else { continue };
+            let st = w.bonds.state[b];
+            if bond::carries_load(st) {
+                self.last[k] = Some(bond_load(w, b, s));
+            } else {
+                self.broken.push(AtBreak {
+                    shear: st == bond::BROKEN_SHEAR,
+                    ..prev
+                });
+                self.last[k] = None;
+                n += 1;
+            }
+        }
+        n
+    }
+
+    /// Total bond area of the interface bonds, mm^2.
+    pub fn bond_area_mm2(&self, w: &World) -> f64 {
+        self.bonds.iter().map(|&(b, _)| w.bonds.ext[b].area).sum()
+    }
+}
+
+/// Work dissipated this step by the shear forces of the unbonded contacts in overlap,
+/// -fs dus with dus the tangential relative displacement of the step (the half-step
+/// velocities that moved the particles), N mm: (glass-PVB pairs, PVB-PVB pairs). Sliding
+/// contacts dissipate; elastic ones store (and give back) at most fs^2 / (2 ks).
+pub fn contact_shear_work(w: &World) -> (f64, f64) {
+    let p = &w.particles;
+    let (mut gp, mut pp) = (0.0, 0.0);
+    for c in &w.contacts {
+        if c.fs == 0.0 {
+            continue;
+        }
+        let (i, j) = (c.i as usize, c.j as usize);
+        let (dx, dy) = (p.x[j] - p.x[i], p.y[j] - p.y[i]);
+        let d = dx.hypot(dy).max(1e-12);
+        if d >= p.radius[i] + p.radius[j] {
+            continue;
+        }
+        let (nx, ny) = (dx / d, dy / d);
+        let li = d * c.arm_i;
+        let lj = d - li;
+        let dvx = (p.vx[j] + p.omega[j] * lj * ny) - (p.vx[i] - p.omega[i] * li * ny);
+        let dvy = (p.vy[j] - p.omega[j] * lj * nx) - (p.vy[i] + p.omega[i] * li * nx);
+        let dus = (-dvx * ny + dvy * nx) * w.dt;
+        let work = -c.fs * dus;
+        match (p.material[i], p.material[j]) {
+            (Material::Pvb, Material::Pvb) => pp += work,
+            (Material::Pvb, _) | (_, Material::Pvb) => gp += work,
+            _ => {}
+        }
+    }
+    (gp, pp)
+}
+
+/// Mean and sample sd of a list (NaN mean for an empty one).
+fn spread(v: &[f64]) -> [f64; 2] {
+    let n = v.len() as f64;
+    if v.is_empty() {
+        return [f64::NAN, f64::NAN];
+    }
+    let m = v.iter().sum::<f64>() / n;
+    let s = if v.len() > 1 {
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    [m, s]
+}
+
+/// Mean ± sd of the loading of a set of broken bonds (MPa), by quantity.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Mixity {
+    pub count: usize,
+    pub normal_mpa: [f64; 2],
+    pub bending_mpa: [f64; 2],
+    pub shear_mpa: [f64; 2],
+    pub face_normal_mpa: [f64; 2],
+    /// |face shear|.
+    pub face_shear_mpa: [f64; 2],
+    /// Phase angle atan(|face shear| / face normal), deg (90: pure shear; > 90: the disk is
+    /// pressed on the glass), per bond.
+    pub face_phase_deg: [f64; 2],
+    /// Share of the elastic energy in (normal, bending, shear), summed over the bonds.
+    pub energy_share: [f64; 3],
+}
+
+impl Mixity {
+    pub fn of(bs: &[&AtBreak]) -> Mixity {
+        let col = |f: &dyn Fn(&AtBreak) -> f64| spread(&bs.iter().map(|b| f(b)).collect::<Vec<_>>());
+        let mut e = [0.0; 3];
+        for b in bs {
+            for (k, v) in b.energy_n_mm.iter().enumerate() {
+                e[k] += v;
+            }
+        }
+        let et = (e[0] + e[1] + e[2]).max(1e-300);
+        Mixity {
+            count: bs.len(),
+            normal_mpa: col(&|b| b.normal_mpa),
+            bending_mpa: col(&|b| b.bending_mpa),
+            shear_mpa: col(&|b| b.shear_mpa),
+            face_normal_mpa: col(&|b| b.face_normal_mpa),
+            face_shear_mpa: col(&|b| b.face_shear_mpa.abs()),
+            face_phase_deg: col(&|b| b.face_shear_mpa.abs().atan2(b.face_normal_mpa).to_degrees()),
+            energy_share: [e[0] / et, e[1] / et, e[2] / et],
+        }
+    }
+}
+
+/// Energy account of a laminate run over its steady window (the second half of the grip
+/// travel), per unit debonded nominal area (N/mm): external work W = integral F du, change of
+/// strain and kinetic energy, elastic energy released by the interface bonds that broke (by
+/// mode), frictional work of glass-PVB and PVB-PVB contacts, and the rest
+/// W - dSE - dKE - released - friction (local damping, PVB bonds softening and breaking).
+#[derive(Debug, Clone, Serialize)]
+pub struct DebondAccount {
+    /// Mean grip force over the window, N (every step).
+    pub steady_force_n: f64,
+    /// Grip travel of the window, mm.
+    pub window_mm: [f64; 2],
+    /// Debonded nominal area in the window, mm^2: the debonded-length account
+    /// (`observe::accounting::debonded_length`) times b.
+    pub debonded_area_mm2: f64,
+    /// Bond area of the interface bonds broken in the window, mm^2.
+    pub broken_bond_area_mm2: f64,
+    pub broken_tension: usize,
+    pub broken_shear: usize,
+    /// Energies of the window, N mm.
+    pub external_work_n_mm: f64,
+    pub strain_energy_change_n_mm: f64,
+    pub kinetic_energy_change_n_mm: f64,
+    pub released_tension_n_mm: f64,
+    pub released_shear_n_mm: f64,
+    pub friction_glass_pvb_n_mm: f64,
+    pub friction_pvb_pvb_n_mm: f64,
+    pub rest_n_mm: f64,
+    /// The same per debonded nominal area, N/mm: (released tension, released shear, friction
+    /// glass-PVB, friction PVB-PVB, rest, external work - dSE).
+    pub per_area_n_mm: [f64; 6],
+    /// PVB-PVB bonds broken in the window.
+    pub pvb_bonds_broken: u64,
+    /// Loading at the step before break of the interface bonds broken in the window, by mode.
+    pub mixity_tension: Mixity,
+    pub mixity_shear: Mixity,
+    /// Every interface bond broken in the window (`--curves`), else empty.
+    pub at_break: Vec<AtBreak>,
+}
+
+/// Run a laminate plan (TCT or MTCT) step by step as `engine::run` does (same set-up: effects,
+/// settled, stable time step, steady start) and keep the interface accounts of `DebondAccount`
+/// over the second half of the travel.
+pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, EngineError> {
+    use crate::engine::effects::{self, Setup};
+    use crate::engine::observe::accounting::{adhesion_particles, debonded_length};
+    let sp = super::build(plan, &|| false)?;
+    let mut w = sp.world;
+    let mut fx = effects::build_effects(&plan.effects);
+    let mut ctx = Setup::new(&mut w, plan, plan.speed_mm_s / plan.gauge_length_mm());
+    for e in fx.iter_mut() {
+        e.setup(&mut ctx);
+    }
+    w.settle_setup();
+    let dt_crit = w.critical_dt();
+    if !dt_crit.is_finite() || dt_crit <= 0.0 {
+        return Err(EngineError::Invalid("debond account: no free particle".into()));
+    }
+    let dt = plan.dt_s.unwrap_or(plan.dt_safety * dt_crit);
+    w.prepare(dt);
+    w.grips.speed = plan.speed_mm_s;
+    w.affine_start(plan.speed_mm_s);
+    let glass = adhesion_particles(&w);
+    let mut ledger = Ledger::new(&w);
+    let pvb_broken = |w: &World| {
+        (0..w.bonds.len())
+            .filter(|&b| {
+                w.bonds.class[b] == BondClass::PvbPvb
+                    && matches!(w.bonds.state[b], bond::BROKEN_TENSION | bond::BROKEN_SHEAR)
+            })
+            .count() as u64
+    };
+    let half = 0.5 * plan.displacement_mm;
+    let (mut in_window, mut first_broken) = (false, 0usize);
+    let (mut se0, mut ke0, mut deb0, mut pvb0) = (0.0, 0.0, 0.0, 0);
+    let (mut work, mut f_sum, mut n_f) = (0.0, 0.0, 0u64);
+    let (mut fr_gp, mut fr_pp) = (0.0, 0.0);
+    let mut f_last = w.grips.pulled_force;
+    let steps_max = (plan.displacement_mm / plan.speed_mm_s / dt).ceil() as u64 + 1;
+    let mut s = 0u64;
+    while w.grips.displacement < plan.displacement_mm && s < steps_max {
+        let u0 = w.grips.displacement;
+        w.step(&mut fx);
+        s += 1;
+        ledger.update(&w);
+        let f = w.grips.pulled_force;
+        if !f.is_finite() {
+            return Err(EngineError::Diverged {
+                step: w.steps,
+                what: "grip force is not finite".into(),
+            });
+        }
+        if !in_window && w.grips.displacement >= half {
+            in_window = true;
+            first_broken = ledger.broken.len();
+            se0 = w.strain_energy();
+            ke0 = w.kinetic_energy();
+            deb0 = debonded_length(&w, &glass);
+            pvb0 = pvb_broken(&w);
+        } else if in_window {
+            work += 0.5 * (f + f_last) * (w.grips.displacement - u0);
+            f_sum += f;
+            n_f += 1;
+            let (a, b) = contact_shear_work(&w);
+            fr_gp += a;
+            fr_pp += b;
+        }
+        f_last = f;
+    }
+    let bt = plan.width_mm;
+    let debonded = (debonded_length(&w, &glass) - deb0) * bt;
+    let win: Vec<&AtBreak> = ledger.broken[first_broken..].iter().collect();
+    let (ten, she): (Vec<&AtBreak>, Vec<&AtBreak>) = win.iter().partition(|b| !b.shear);
+    let energy = |v: &[&AtBreak]| {
+        v.iter()
+            .map(|b| b.energy_n_mm.iter().sum::<f64>())
+            .sum::<f64>()
+    };
+    let (rel_t, rel_s) = (energy(&ten), energy(&she));
+    let dse = w.strain_energy() - se0;
+    let dke = w.kinetic_energy() - ke0;
+    let rest = work - dse - dke - rel_t - rel_s - fr_gp - fr_pp;
+    let a = debonded.max(1e-300);
+    Ok(DebondAccount {
+        steady_force_n: f_sum / n_f.max(1) as f64,
+        window_mm: [half, w.grips.displacement],
+        debonded_area_mm2: debonded,
+        broken_bond_area_mm2: win.iter().map(|b| b.area_mm2).sum(),
+        broken_tension: ten.len(),
+        broken_shear: she.len(),
+        external_work_n_mm: work,
+        strain_energy_change_n_mm: dse,
+        kinetic_energy_change_n_mm: dke,
+        released_tension_n_mm: rel_t,
+        released_shear_n_mm: rel_s,
+        friction_glass_pvb_n_mm: fr_gp,
+        friction_pvb_pvb_n_mm: fr_pp,
+        rest_n_mm: rest,
+        per_area_n_mm: [
+            rel_t / a,
+            rel_s / a,
+            fr_gp / a,
+            fr_pp / a,
+            rest / a,
+            (work - dse) / a,
+        ],
+        pvb_bonds_broken: pvb_broken(&w) - pvb0,
+        mixity_tension: Mixity::of(&ten),
+        mixity_shear: Mixity::of(&she),
+        at_break: if keep_bonds {
+            win.iter().map(|b| **b).collect()
+        } else {
+            Vec::new()
+        },
+    })
 }
 
 #[cfg(test)]
