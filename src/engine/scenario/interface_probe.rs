@@ -657,6 +657,15 @@ pub struct DebondAccount {
     /// The same per debonded nominal area, N/mm: (released tension, released shear, friction
     /// glass-PVB, friction PVB-PVB, rest, external work - dSE).
     pub per_area_n_mm: [f64; 6],
+    /// Work of the local damping in the window, N mm, by where it acts: on first-layer PVB
+    /// disks (an interface bond at the start) still bonded, first-layer disks debonded, the
+    /// other PVB disks (reconstructed from each free disk's velocity change: the damped force
+    /// m dv / dt is F (1 -+ alpha), so the damping force is known; `world/integrate.rs`).
+    pub damping_n_mm: [f64; 3],
+    /// Damping work of the window by distance of the disk from the crack line, 2 mm bins, N mm.
+    pub damping_by_distance_n_mm: Vec<f64>,
+    /// Debonded length at the start and end of the window, mm (the account's).
+    pub debonded_length_mm: [f64; 2],
     /// PVB-PVB bonds broken in the window.
     pub pvb_bonds_broken: u64,
     /// Loading at the step before break of the interface bonds broken in the window, by mode.
@@ -688,6 +697,19 @@ pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, En
     w.prepare(dt);
     w.grips.speed = plan.speed_mm_s;
     w.affine_start(plan.speed_mm_s);
+    // the damping reference field is the start velocity (`loading.rs`)
+    let vref = w.particles.vx.clone();
+    let first_layer: Vec<bool> = {
+        let p = &w.particles;
+        let mut f = vec![false; p.len()];
+        for (b, c) in w.bonds.core.iter().enumerate() {
+            if w.bonds.class[b] == BondClass::GlassPvb {
+                f[c.i as usize] |= p.material[c.i as usize] == Material::Pvb;
+                f[c.j as usize] |= p.material[c.j as usize] == Material::Pvb;
+            }
+        }
+        f
+    };
     let glass = adhesion_particles(&w);
     let mut ledger = Ledger::new(&w);
     let pvb_broken = |w: &World| {
@@ -706,9 +728,65 @@ pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, En
     let mut f_last = w.grips.pulled_force;
     let steps_max = (plan.displacement_mm / plan.speed_mm_s / dt).ceil() as u64 + 1;
     let mut s = 0u64;
+    let (mut damp, mut damp_bins) = ([0.0; 3], vec![0.0; 40]);
+    let mut v_old: [Vec<f64>; 3] = Default::default();
+    let alpha = w.damping;
     while w.grips.displacement < plan.displacement_mm && s < steps_max {
         let u0 = w.grips.displacement;
+        if in_window {
+            v_old = [
+                w.particles.vx.clone(),
+                w.particles.vy.clone(),
+                w.particles.omega.clone(),
+            ];
+        }
         w.step(&mut fx);
+        if in_window {
+            let p = &w.particles;
+            let bonded = |k: usize| {
+                w.bonds_of(k).iter().any(|&(_, b)| {
+                    w.bonds.class[b as usize] == BondClass::GlassPvb
+                        && bond::carries_load(w.bonds.state[b as usize])
+                })
+            };
+            for k in 0..p.len() {
+                if p.kind[k] != Kinematics::Dynamic || p.material[k] != Material::Pvb {
+                    continue;
+                }
+                let mut e = 0.0;
+                for (dof, (v1, rf, m)) in [
+                    (p.vx[k], vref[k], p.mass[k]),
+                    (p.vy[k], 0.0, p.mass[k]),
+                    (p.omega[k], 0.0, p.inertia[k]),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    let v0 = v_old[dof][k];
+                    let fd = m * (v1 - v0) / dt;
+                    let sg = fd * (v0 - rf);
+                    // F = fd / (1 - alpha sign), damping force fd - F
+                    let f = if sg > 0.0 {
+                        fd / (1.0 - alpha)
+                    } else if sg < 0.0 {
+                        fd / (1.0 + alpha)
+                    } else {
+                        fd
+                    };
+                    e -= (fd - f) * v1 * dt;
+                }
+                let cat = if !first_layer[k] {
+                    2
+                } else if bonded(k) {
+                    0
+                } else {
+                    1
+                };
+                damp[cat] += e;
+                let bin = ((p.x[k] - plan.crack_x_mm).abs() / 2.0) as usize;
+                damp_bins[bin.min(39)] += e;
+            }
+        }
         s += 1;
         ledger.update(&w);
         let f = w.grips.pulled_force;
@@ -772,6 +850,9 @@ pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, En
             rest / a,
             (work - dse) / a,
         ],
+        damping_n_mm: damp,
+        damping_by_distance_n_mm: damp_bins,
+        debonded_length_mm: [deb0, debonded_length(&w, &glass)],
         pvb_bonds_broken: pvb_broken(&w) - pvb0,
         mixity_tension: Mixity::of(&ten),
         mixity_shear: Mixity::of(&she),
