@@ -137,7 +137,10 @@ pub fn main(a: InterfaceProbeArgs) -> Result<(), String> {
         let mut modes: Vec<(String, Mode)> = if a.mixed_only {
             Vec::new()
         } else {
-            vec![("mode_i".into(), Mode::Normal), ("mode_ii".into(), Mode::Shear)]
+            vec![
+                ("mode_i".into(), Mode::Normal),
+                ("mode_ii".into(), Mode::Shear),
+            ]
         };
         for &angle_deg in &a.mixed_deg {
             if !(0.0..=90.0).contains(&angle_deg) {

@@ -542,3 +542,117 @@ fn smooth_wall_is_the_bumpy_interface_homogenised() {
         );
     }
 }
+
+/// The mixed-mode probe's travel direction is (cos psi, sin psi) from the face: psi 0 is mode
+/// II's, 90 mode I's; the mixity summary of synthetic bonds gives their mean, sd, phase angle
+/// atan(|shear| / normal) and energy shares.
+#[test]
+fn mixed_mode_direction_and_mixity_summary_are_closed_form() {
+    use fraglam::engine::scenario::interface_probe::{AtBreak, Mixity, Mode};
+    let close = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() + (a.1 - b.1).abs() < 1e-12;
+    assert!(close(
+        Mode::Mixed { angle_deg: 0.0 }.direction(),
+        Mode::Shear.direction()
+    ));
+    assert!(close(
+        Mode::Mixed { angle_deg: 90.0 }.direction(),
+        Mode::Normal.direction()
+    ));
+    let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+    assert!(close(Mode::Mixed { angle_deg: 30.0 }.direction(), (c, s)));
+    let bond = |n: f64, sh: f64, e: [f64; 3]| AtBreak {
+        x_mm: 0.0,
+        sheet: 0,
+        shear: true,
+        area_mm2: 1.0,
+        normal_mpa: n,
+        bending_mpa: 0.0,
+        shear_mpa: sh,
+        face_normal_mpa: n,
+        face_shear_mpa: -sh,
+        energy_n_mm: e,
+    };
+    let (a, b) = (
+        bond(1.0, 1.0, [1.0, 0.0, 1.0]),
+        bond(3.0, 3.0f64.sqrt() * 3.0, [0.0, 1.0, 1.0]),
+    );
+    let m = Mixity::of(&[&a, &b]);
+    assert_eq!(m.count, 2);
+    assert!((m.normal_mpa[0] - 2.0).abs() < 1e-12 && (m.normal_mpa[1] - 2f64.sqrt()).abs() < 1e-12);
+    // phases 45 and 60 deg
+    assert!(
+        (m.face_phase_deg[0] - 52.5).abs() < 1e-9,
+        "{:?}",
+        m.face_phase_deg
+    );
+    assert!((m.energy_share[0] - 0.25).abs() < 1e-12 && (m.energy_share[2] - 0.5).abs() < 1e-12);
+    assert!(Mixity::of(&[]).normal_mpa[0].is_nan());
+}
+
+/// The debond account of a laminate run closes: the work of the grips less the change of strain
+/// and kinetic energy, less the energy the interface bonds released and the contacts' friction
+/// ("rest"), equals the local damping work reconstructed disk by disk from the velocity changes
+/// (within 3 %), on both interfaces; and the account's set-up is the engine's (its mean force
+/// over the second half equals `engine::run`'s within 2 %). Coarse TCT, 10 mm, seed 1; a few s.
+#[test]
+fn debond_account_closes_the_energy_balance() {
+    use fraglam::engine::scenario::interface_probe::debond_account;
+    for shape in ["bumpy", "smooth"] {
+        let spec = json!({"test": "tct", "resolution": "coarse", "displacement_mm": 10,
+            "snapshots": 0, "interface": {"shape": shape}});
+        let plan = parse_spec(&spec).expect("valid spec");
+        let a = debond_account(&plan, false).expect("account runs");
+        let damping: f64 = a.damping_n_mm.iter().sum();
+        assert!(
+            a.broken_tension + a.broken_shear > 10,
+            "{shape}: the front moves"
+        );
+        assert!(
+            (a.rest_n_mm - damping).abs() < 0.03 * a.rest_n_mm.abs(),
+            "{shape}: rest {} vs damping {damping} N mm",
+            a.rest_n_mm
+        );
+        let r = fraglam::engine::run(&plan, &mut fraglam::engine::Silent).expect("run");
+        let f = &r.curve.force_n;
+        let steady = f[f.len() / 2..].iter().sum::<f64>() / (f.len() - f.len() / 2) as f64;
+        assert!(
+            (a.steady_force_n / steady - 1.0).abs() < 0.02,
+            "{shape}: account {} vs run {steady} N",
+            a.steady_force_n
+        );
+    }
+}
+
+/// Finding of docs/fidelity.md section 9: in the virtual interface test the smooth wall's bonds
+/// break in tension (the first-layer disks roll), in modes I and II and in mixed mode at the
+/// TCT's face mixity (5 deg), so the probe cannot see the wall's cohesion: doubling it (6 -> 12
+/// MPa) moves the work of separation by < 1 %. This is why the cohesion, which governs the
+/// smooth wall's TCT debond (80 % shear failures), cannot be homogenised from this probe. Paper
+/// resolution, seed 1; about 2 s.
+#[test]
+fn interface_probe_does_not_see_the_wall_cohesion() {
+    use fraglam::engine::scenario::interface_probe::{run, Mode, ProbeOptions};
+    use fraglam::engine::scenario::laminate::GlassFace;
+    let opts = ProbeOptions::default();
+    for mode in [Mode::Shear, Mode::Mixed { angle_deg: 5.0 }] {
+        let g = |c: f64| {
+            let plan = parse_spec(&json!({"test": "mtct", "seed": 1,
+                "interface": {"cohesion_mpa": c}}))
+            .expect("valid spec");
+            run(&plan, GlassFace::Smooth, mode, &opts)
+                .expect("probe runs")
+                .0
+        };
+        let (a, b) = (g(6.0), g(12.0));
+        assert!(
+            (b.dissipation_n_mm / a.dissipation_n_mm - 1.0).abs() < 0.01,
+            "{mode:?}: {} -> {} N/mm",
+            a.dissipation_n_mm,
+            b.dissipation_n_mm
+        );
+        assert!(
+            a.mixity_shear.count * 5 < a.mixity_tension.count,
+            "{mode:?}: tension governs"
+        );
+    }
+}

@@ -606,7 +606,8 @@ pub struct Mixity {
 
 impl Mixity {
     pub fn of(bs: &[&AtBreak]) -> Mixity {
-        let col = |f: &dyn Fn(&AtBreak) -> f64| spread(&bs.iter().map(|b| f(b)).collect::<Vec<_>>());
+        let col =
+            |f: &dyn Fn(&AtBreak) -> f64| spread(&bs.iter().map(|b| f(b)).collect::<Vec<_>>());
         let mut e = [0.0; 3];
         for b in bs {
             for (k, v) in b.energy_n_mm.iter().enumerate() {
@@ -691,7 +692,9 @@ pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, En
     w.settle_setup();
     let dt_crit = w.critical_dt();
     if !dt_crit.is_finite() || dt_crit <= 0.0 {
-        return Err(EngineError::Invalid("debond account: no free particle".into()));
+        return Err(EngineError::Invalid(
+            "debond account: no free particle".into(),
+        ));
     }
     let dt = plan.dt_s.unwrap_or(plan.dt_safety * dt_crit);
     w.prepare(dt);
