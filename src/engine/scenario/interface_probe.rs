@@ -35,6 +35,23 @@
 //! pulled between rigid plates carries more normal traction at mid-length than at its free
 //! ends), the same for either interface, so the homogenisation compares the two interfaces in
 //! the same probe (`homogenised`).
+//!
+//! Mixed mode (`Mode::Mixed`): the top fragment moves along (cos psi, sin psi), slip and opening
+//! in the fixed ratio tan psi. Every mode also reports the work of separation per debonded area,
+//!
+//!   G_sep = (W - (SE_end - SE_0) - KE_end) / A_debonded,   W = integral F_driver . dU,
+//!
+//! everything the separation dissipated (the bonds' released energy, the local damping of the
+//! snap after each break, friction), and the loading of each interface bond at the step before
+//! it broke (`Ledger`, `Mixity`: bond frame T/A, |M| R / I, |fs|/A; face frame normal and shear
+//! traction and the phase atan(shear / normal)).
+//!
+//! `debond_account` keeps the same accounts in a laminate run (the TCT's steady debond, second
+//! half of the travel): grip work, bond energy by failure mode, contact friction -fs dus, and the
+//! local-damping work reconstructed per disk from its velocity change (the integrator's damped
+//! force is F (1 -+ alpha) by the sign of F (v - v_ref), so F and the damping force alpha |F|
+//! follow); the balance W - dSE - dKE - bonds - friction = damping closes within 3 %
+//! (docs/fidelity.md, section 9).
 
 use super::laminate::{self, GlassFace};
 use crate::engine::bond;
