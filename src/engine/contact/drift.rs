@@ -28,9 +28,9 @@ pub struct DriftFit {
 }
 
 impl DriftFit {
-    /// Fill `drift[k]` (mm/s) with a non-decreasing function of `x[k]` fitted to `vx`, using bins
-    /// of width about `bin_mm`.
-    pub fn fit(&mut self, x: &[f64], vx: &[f64], bin_mm: f64, drift: &mut Vec<f64>) {
+    /// Fill `drift[k]` (mm/s, as long as `x`) with a non-decreasing function of `x[k]` fitted to
+    /// `vx`, using bins of width about `bin_mm`.
+    pub fn fit(&mut self, x: &[f64], vx: &[f64], bin_mm: f64, drift: &mut [f64]) {
         let DriftFit {
             bins,
             blocks,
@@ -39,8 +39,7 @@ impl DriftFit {
             nb: nb_fit,
         } = self;
         let n = x.len();
-        drift.clear();
-        drift.resize(n, 0.0);
+        debug_assert_eq!(drift.len(), n, "drift array of the wrong length");
         *nb_fit = 0;
         if n == 0 {
             return;
@@ -128,7 +127,7 @@ mod tests {
             })
             .map(|v| v + rng.range(-5.0, 5.0))
             .collect();
-        let (mut f, mut d) = (DriftFit::default(), Vec::new());
+        let (mut f, mut d) = (DriftFit::default(), vec![0.0; n]);
         f.fit(&x, &vx, 1.0, &mut d);
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&a, &b| x[a].total_cmp(&x[b]));

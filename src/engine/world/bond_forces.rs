@@ -475,10 +475,10 @@ mod tests {
                 let fs = |w: &World| w.bonds.ext.iter().map(|e| e.fs).collect::<Vec<_>>();
                 let (fa, fb) = (fs(&a), fs(&b));
                 for (u, v) in [
-                    (&p.x, &q.x),
-                    (&p.vy, &q.vy),
-                    (&p.omega, &q.omega),
-                    (&fa, &fb),
+                    (&p.x[..], &q.x[..]),
+                    (&p.vy[..], &q.vy[..]),
+                    (&p.omega[..], &q.omega[..]),
+                    (&fa[..], &fb[..]),
                 ] {
                     let first = u
                         .iter()

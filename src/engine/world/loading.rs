@@ -40,7 +40,8 @@ impl World {
                 }
             };
         }
-        self.particles.vx = vx;
+        // copied in place: the column keeps its placement (`column.rs`)
+        self.particles.vx.copy_from_slice(&vx);
         // members follow their bodies
         for b in &self.bodies {
             for &m in &b.members {

@@ -3,6 +3,7 @@
 //! buffers are warm. One concept per file:
 //!
 //! - `state.rs`: the containers (particles, bodies, bonds, contact stiffness table, grips);
+//! - `column.rs`: one per-particle array, placed at its own page offset (cache sets);
 //! - `neighbours.rs`: the Verlet list of unbonded candidate pairs;
 //! - `kinematics.rs`: pair kinematics shared by the kernels and the run accumulator;
 //! - `bond_forces.rs`: the bond kernels, one per law (soft bond, parallel bond, spring);
@@ -30,6 +31,7 @@
 mod bond_forces;
 #[cfg(target_arch = "x86_64")]
 mod bond_simd;
+mod column;
 mod contact_forces;
 mod effect_api;
 mod energy;
@@ -52,6 +54,7 @@ use crate::engine::contact::drift::DriftFit;
 use crate::engine::contact::linear::Contact;
 use crate::engine::contact::neighbor::Grid;
 use crate::engine::effects::{Effect, Step};
+use column::Column;
 
 /// The simulation state.
 #[derive(Debug, Clone, Default)]
@@ -79,7 +82,7 @@ pub struct World {
     /// Reference x-velocity per particle for local damping, mm/s: the sign test of Cundall
     /// damping uses the velocity relative to the steady loading field set by `affine_start`
     /// (zero from `finalize` until then: absolute velocities).
-    damp_ref_vx: Vec<f64>,
+    damp_ref_vx: Column,
     pub grips: Grips,
     /// Crack positions (sheet, x in mm) and the specimen ends (0 and `length`).
     pub cracks: Vec<(u8, f64)>,
@@ -95,11 +98,11 @@ pub struct World {
     grid: Grid,
     /// Verlet skin, mm.
     pub skin: f64,
-    x_ref: Vec<f64>,
-    y_ref: Vec<f64>,
+    x_ref: Column,
+    y_ref: Column,
     /// Monotone x-drift per particle (mm/s) and the time of the last rebuild (s): the list is
     /// checked on displacements relative to this drift (`contact/drift.rs`).
-    drift_vx: Vec<f64>,
+    drift_vx: Column,
     t_ref: f64,
     drift_fit: DriftFit,
     /// The force and torque arrays are all zero (`integrate` clears them as it consumes them,
@@ -168,7 +171,23 @@ impl World {
         self.build_adjacency();
         self.set_simd(true);
         let n = self.particles.len();
-        self.damp_ref_vx = vec![0.0; n];
+        self.damp_ref_vx.clear();
+        self.damp_ref_vx.resize(n, 0.0);
+        // the per-particle arrays at distinct page offsets (`column.rs`), the Verlet
+        // references sized first so that refilling them keeps their placement
+        let next = self.particles.place_columns(0);
+        for (s, c) in [
+            &mut self.x_ref,
+            &mut self.y_ref,
+            &mut self.drift_vx,
+            &mut self.damp_ref_vx,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            c.resize(n, 0.0);
+            c.place(next + s);
+        }
         let rmin = self
             .particles
             .radius

@@ -226,6 +226,7 @@ impl World {
         self.x_ref.extend_from_slice(&p.x);
         self.y_ref.clear();
         self.y_ref.extend_from_slice(&p.y);
+        self.drift_vx.resize(p.len(), 0.0);
         self.drift_fit.fit(&p.x, &p.vx, bin_mm, &mut self.drift_vx);
         self.t_ref = self.time;
         self.rebuild = false;

@@ -3,6 +3,7 @@
 //! (so stresses are MPa and energies N mm). Formulas: none here (containers only); the laws that
 //! read these fields are in `docs/physics.md` ("Parallel bond", "Soft bond", "Linear contact").
 
+use super::column::Column;
 use crate::engine::bond::{self, BondCore, BondExt};
 use std::ops::Range;
 
@@ -58,29 +59,29 @@ pub const NO_SHEET: u8 = u8::MAX;
 #[derive(Debug, Default, Clone)]
 pub struct Particles {
     /// Centre position, mm.
-    pub x: Vec<f64>,
-    pub y: Vec<f64>,
+    pub x: Column,
+    pub y: Column,
     /// Rotation angle, rad (counter-clockwise).
-    pub angle: Vec<f64>,
+    pub angle: Column,
     /// Velocity, mm/s (half-step values v(t - dt/2) between steps).
-    pub vx: Vec<f64>,
-    pub vy: Vec<f64>,
+    pub vx: Column,
+    pub vy: Column,
     /// Angular velocity, rad/s.
-    pub omega: Vec<f64>,
+    pub omega: Column,
     /// Force, N (zero between steps: the integrator clears what it consumes).
-    pub fx: Vec<f64>,
-    pub fy: Vec<f64>,
+    pub fx: Column,
+    pub fy: Column,
     /// Torque, N mm.
-    pub torque: Vec<f64>,
+    pub torque: Column,
     /// Disk radius, mm.
-    pub radius: Vec<f64>,
+    pub radius: Column,
     /// Mass (scaled), tonne.
-    pub mass: Vec<f64>,
+    pub mass: Column,
     /// Moment of inertia (scaled), tonne mm^2.
-    pub inertia: Vec<f64>,
+    pub inertia: Column,
     /// 1 / mass and 1 / inertia (0 for massless particles): the integrator multiplies.
-    pub inv_mass: Vec<f64>,
-    pub inv_inertia: Vec<f64>,
+    pub inv_mass: Column,
+    pub inv_inertia: Column,
     pub material: Vec<Material>,
     pub kind: Vec<Kinematics>,
     /// Glass sheet (0 bottom, 1 top) or `NO_SHEET`.
@@ -96,6 +97,33 @@ impl Particles {
 
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
+    }
+
+    /// Give every column its own page offset (`column.rs`: large arrays would otherwise all
+    /// start at the same one and share L1 sets); `first` is the slot of the first column.
+    /// Returns the next free slot. Values are unchanged.
+    pub(super) fn place_columns(&mut self, first: usize) -> usize {
+        let cols = [
+            &mut self.x,
+            &mut self.y,
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.fx,
+            &mut self.fy,
+            &mut self.inv_mass,
+            &mut self.angle,
+            &mut self.omega,
+            &mut self.torque,
+            &mut self.inv_inertia,
+            &mut self.radius,
+            &mut self.mass,
+            &mut self.inertia,
+        ];
+        let n = cols.len();
+        for (s, c) in cols.into_iter().enumerate() {
+            c.place(first + s);
+        }
+        first + n
     }
 
     /// Add a particle at rest at (x, y) mm with radius mm, mass tonne and inertia tonne mm^2;
