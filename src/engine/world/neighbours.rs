@@ -15,6 +15,9 @@ use crate::engine::contact::linear::Contact;
 /// look-ups.
 const MAX_STALE: usize = 64;
 
+/// Particles tested together, branch-free, by the stray scan of `refresh_strays`.
+const STRAY_BLOCK: usize = 16;
+
 impl World {
     fn intact_bond_between(&self, i: usize, j: usize) -> bool {
         self.bonds_of(i)
@@ -164,35 +167,65 @@ impl World {
         let skin = self.skin;
         let mut grid = std::mem::take(&mut self.grid);
         let mut ok = true;
-        for k in 0..self.particles.len() {
-            let p = &self.particles;
-            let (ux, uy) = (
-                p.x[k] - self.x_ref[k] - self.drift_vx[k] * tau,
-                p.y[k] - self.y_ref[k],
-            );
-            if ux * ux + uy * uy <= half_skin2 {
+        let n = self.particles.len();
+        // strays are few: each block of STRAY_BLOCK particles is first tested branch-free, and
+        // only a block with a stray is walked one by one, in particle order with the same test
+        // (a block's test reads references that only its own strays change: the same strays)
+        'scan: for b0 in (0..n).step_by(STRAY_BLOCK) {
+            let block = b0..(b0 + STRAY_BLOCK).min(n);
+            if !self.any_stray(block.clone(), tau) {
                 continue;
             }
-            let (xk, yk) = (p.x[k] - self.drift_vx[k] * tau, p.y[k]);
-            if self.drift_fit.bin(xk) != self.drift_fit.bin(self.x_ref[k])
-                || (grid.mark_stale(k as u32) && grid.stale().len() > MAX_STALE)
-            {
-                ok = false;
-                break;
-            }
-            self.x_ref[k] = xk;
-            self.y_ref[k] = yk;
-            // the cell side is at least R_k + R_j + skin for every pair that may touch
-            debug_assert!(grid.cell_mm() >= self.contact_diameter() + skin);
-            for &j in grid.near(xk, yk) {
-                let j = j as usize;
-                if j != k {
-                    self.list_if_close(k.min(j), k.max(j));
+            for k in block {
+                let p = &self.particles;
+                let (ux, uy) = (
+                    p.x[k] - self.x_ref[k] - self.drift_vx[k] * tau,
+                    p.y[k] - self.y_ref[k],
+                );
+                if ux * ux + uy * uy <= half_skin2 {
+                    continue;
+                }
+                let (xk, yk) = (p.x[k] - self.drift_vx[k] * tau, p.y[k]);
+                if self.drift_fit.bin(xk) != self.drift_fit.bin(self.x_ref[k])
+                    || (grid.mark_stale(k as u32) && grid.stale().len() > MAX_STALE)
+                {
+                    ok = false;
+                    break 'scan;
+                }
+                self.x_ref[k] = xk;
+                self.y_ref[k] = yk;
+                // the cell side is at least R_k + R_j + skin for every pair that may touch
+                debug_assert!(grid.cell_mm() >= self.contact_diameter() + skin);
+                for &j in grid.near(xk, yk) {
+                    let j = j as usize;
+                    if j != k {
+                        self.list_if_close(k.min(j), k.max(j));
+                    }
                 }
             }
         }
         self.grid = grid;
         ok
+    }
+
+    /// Does any particle of `r` stray more than half the skin from its drift (the test of
+    /// `refresh_strays`, in the same operations, without branches so that it vectorises)?
+    #[inline]
+    fn any_stray(&self, r: std::ops::Range<usize>, tau: f64) -> bool {
+        let p = &self.particles;
+        let half_skin2 = 0.25 * self.skin * self.skin;
+        let (x, y) = (&p.x[r.clone()], &p.y[r.clone()]);
+        let (xr, yr, d) = (
+            &self.x_ref[r.clone()],
+            &self.y_ref[r.clone()],
+            &self.drift_vx[r],
+        );
+        let mut any = false;
+        for m in 0..x.len() {
+            let (ux, uy) = (x[m] - xr[m] - d[m] * tau, y[m] - yr[m]);
+            any |= ux * ux + uy * uy > half_skin2;
+        }
+        any
     }
 
     /// Insert the pair (i < j) into the sorted list if its reference positions are closer than
