@@ -72,6 +72,9 @@ pub enum BenchCmd {
     /// Convergence check only: rerun one MTCT case with half the time step and half the
     /// mass-scaling factor and report the relative change of initial modulus and plateau.
     Convergence(sweep::ConvergenceArgs),
+    /// The 20-case MTCT sweep alone (`--seeds 3`: the 60-run seed ensemble of issue 10), with
+    /// its balance across the threads: busy time per worker, idle tail, on-CPU and set-up time.
+    Sweep(SweepArgs),
     /// Diagnosis wall time: paper-resolution MTCT curves from other specimens, every candidate
     /// effect and input, a seed ensemble per prediction (`--quick`: coarse).
     Diagnosis(diagnosis::DiagnosisArgs),
@@ -107,6 +110,22 @@ pub struct AllArgs {
     pub json: Option<PathBuf>,
 }
 
+#[derive(Debug, Clone, Args)]
+pub struct SweepArgs {
+    /// Packing seeds 1..=N per case (1: the one-seed sweep).
+    #[arg(long, default_value_t = 3)]
+    pub seeds: u64,
+    /// Threads (rayon, across cases).
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// 4 coarse cases to 10 mm instead of the paper sweep.
+    #[arg(long)]
+    pub quick: bool,
+    /// Pack every case afresh instead of sharing packings.
+    #[arg(long)]
+    pub no_reuse: bool,
+}
+
 /// Entry point of the subcommand.
 pub fn main(args: BenchArgs) -> ExitCode {
     let res = match args.cmd {
@@ -122,6 +141,7 @@ pub fn main(args: BenchArgs) -> ExitCode {
         Some(BenchCmd::Check(c)) => check::check(&c),
         Some(BenchCmd::Convergence(c)) => sweep::convergence_cmd(&c),
         Some(BenchCmd::Diagnosis(d)) => diagnosis::diagnosis_cmd(&d),
+        Some(BenchCmd::Sweep(s)) => table::sweep_only(&s),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

@@ -23,6 +23,10 @@ pub struct CaseRun {
     pub wall_s: f64,
     /// On-CPU time of the same call on its thread, s (Linux; the machine may be shared).
     pub cpu_s: Option<f64>,
+    /// Start of the run, s after the start of its sweep (0 for a single run), and the rayon
+    /// worker that ran it (0 outside a pool): the sweep's timeline, to see load imbalance.
+    pub start_s: f64,
+    pub worker: usize,
 }
 
 impl CaseRun {
@@ -71,6 +75,8 @@ pub fn run_spec_with(label: &str, spec: Value, packings: &PackingCache) -> Resul
         result,
         wall_s: t.elapsed().as_secs_f64(),
         cpu_s: super::strip::thread_cpu_s().zip(cpu0).map(|(b, a)| b - a),
+        start_s: 0.0,
+        worker: rayon::current_thread_index().unwrap_or(0),
     })
 }
 
@@ -131,6 +137,45 @@ pub struct SweepRun {
     pub packings_built: u64,
 }
 
+/// Where a sweep's wall time went, from the cases' timeline and on-CPU times.
+#[derive(Debug, Clone, Copy)]
+pub struct SweepBalance {
+    /// Wall time each worker spent in runs, summed, s (min and max over the workers).
+    pub busy_min_s: f64,
+    pub busy_max_s: f64,
+    /// From the first worker's last run ending to the sweep's end, s: one core idle.
+    pub tail_s: f64,
+    /// On-CPU time of all runs, s (None without schedstat), and of their set-up (wall,
+    /// summed; the engine times its set-up on the wall clock).
+    pub cpu_s: Option<f64>,
+    pub setup_s: f64,
+}
+
+impl SweepRun {
+    pub fn balance(&self) -> SweepBalance {
+        let mut busy = vec![0.0f64; self.threads];
+        let mut end = vec![0.0f64; self.threads];
+        for c in &self.cases {
+            let w = c.worker.min(self.threads - 1);
+            busy[w] += c.wall_s;
+            end[w] = end[w].max(c.start_s + c.wall_s);
+        }
+        let first_done = end.iter().cloned().fold(f64::MAX, f64::min);
+        let cpu: Option<Vec<f64>> = self.cases.iter().map(|c| c.cpu_s).collect();
+        SweepBalance {
+            busy_min_s: busy.iter().cloned().fold(f64::MAX, f64::min),
+            busy_max_s: busy.iter().cloned().fold(0.0, f64::max),
+            tail_s: (self.wall_s - first_done).max(0.0),
+            cpu_s: cpu.map(|v| v.iter().sum()),
+            setup_s: self
+                .cases
+                .iter()
+                .map(|c| c.result.diagnostics.setup_time_s)
+                .sum(),
+        }
+    }
+}
+
 /// Run the sweep (`seeds` packing seeds per case) across cases on a rayon pool of `threads`
 /// threads, sharing packings between cases (`reuse`; off: every case packs afresh, the figure
 /// before set-up reuse).
@@ -158,7 +203,11 @@ pub fn sweep(quick: bool, threads: usize, seeds: u64, reuse: bool) -> Result<Swe
         order
             .into_iter()
             .par_bridge()
-            .map(|k| run_spec_with(&specs[k].0, specs[k].1.clone(), &packings).map(|c| (k, c)))
+            .map(|k| {
+                let start_s = t.elapsed().as_secs_f64();
+                run_spec_with(&specs[k].0, specs[k].1.clone(), &packings)
+                    .map(|c| (k, CaseRun { start_s, ..c }))
+            })
             .collect()
     });
     let mut done = done?;

@@ -4,7 +4,7 @@
 
 use super::strip::{self as bstrip, StripRun};
 use super::sweep::{self, CaseRun, ConvergenceArgs};
-use super::AllArgs;
+use super::{AllArgs, SweepArgs};
 use fraglam::engine::scenario::strip::StripVariant;
 use serde::Serialize;
 use serde_json::json;
@@ -180,6 +180,34 @@ fn sweep_line(s: &sweep::SweepRun, quick: bool) -> Line {
         threads: s.threads,
         note,
     }
+}
+
+/// `bench sweep`: the sweep alone, its cases, its line of the table and its balance.
+pub fn sweep_only(a: &SweepArgs) -> Result<(), String> {
+    let started = super::now_utc();
+    println!(
+        "# fraglam bench sweep — {} — {}, {} — {started}",
+        super::machine(),
+        fraglam::engine::ENGINE_VERSION,
+        super::kernels()
+    );
+    let s = sweep::sweep(a.quick, a.threads, a.seeds, !a.no_reuse)?;
+    let line = sweep_line(&s, a.quick);
+    print(&[line]);
+    let b = s.balance();
+    println!(
+        "\nbalance: {:.1} s wall; busy per worker {:.1}-{:.1} s; idle tail {:.1} s (one core idle); \
+         on-CPU {} in all; set-up {:.1} s (wall, summed)",
+        s.wall_s,
+        b.busy_min_s,
+        b.busy_max_s,
+        b.tail_s,
+        b.cpu_s
+            .map(|c| format!("{c:.1} s"))
+            .unwrap_or_else(|| "-".into()),
+        b.setup_s
+    );
+    Ok(())
 }
 
 /// Run everything and print the table. Long (about 90 lines) on purpose: it is the table's
