@@ -754,11 +754,12 @@ pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, En
     while w.grips.displacement < plan.displacement_mm && s < steps_max {
         let u0 = w.grips.displacement;
         if in_window {
-            v_old = [
-                w.particles.vx.clone(),
-                w.particles.vy.clone(),
-                w.particles.omega.clone(),
-            ];
+            // the velocities before the step (buffers reused: no allocation per step)
+            let p = &w.particles;
+            for (old, now) in v_old.iter_mut().zip([&p.vx[..], &p.vy[..], &p.omega[..]]) {
+                old.clear();
+                old.extend_from_slice(now);
+            }
         }
         w.step(&mut fx);
         if in_window {
