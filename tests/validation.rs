@@ -266,20 +266,197 @@ fn case_third_effect(check: &mut impl FnMut(bool, String)) {
     );
 }
 
-/// A confusable pair: a calibration 3 degC off scales the PVB as a stiffer batch would; the
-/// answer must call them equal (an effect and an input: confusable) and name a discriminating
-/// measurement.
+/// The search options of the confusable-pair and false-alarm cases: the shared ones, with the
+/// null's control count from `FRAGLAM_NULL_SEEDS` when set (to measure what more controls buy;
+/// default 8).
+fn null_options() -> fraglam::analysis::diagnose::DiagnoseOptions {
+    let mut o = options();
+    if let Some(j) = std::env::var("FRAGLAM_NULL_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        o.null_seeds = Some(j);
+    }
+    o
+}
+
+/// Diagnose `ms` with [`null_options`], printing the verdict and, per refined candidate, the
+/// figures behind its null (lambda, each control's gain and signed projection on the fitted
+/// response, the data's projection).
+fn run_null(label: &str, ms: &[Measurement]) -> Diagnosis {
+    run_null_with(label, ms, &null_options())
+}
+
+/// [`run_null`] with its own options.
+fn run_null_with(
+    label: &str,
+    ms: &[Measurement],
+    opts: &fraglam::analysis::diagnose::DiagnoseOptions,
+) -> Diagnosis {
+    let t = Instant::now();
+    let d = diagnose(&[], ms, opts, &simulate, &|_, _| {}).unwrap();
+    eprintln!(
+        "== {label}: {:?} best {:?} equals {:?}; baseline chi2 {:.1} (controls {:?}); {} controls; {} runs + {} probes in {:.0} s\n   {}",
+        d.verdict_kind,
+        d.best,
+        d.equals,
+        d.baseline_chi2,
+        d.null_baseline_chi2.iter().map(|c| c.round()).collect::<Vec<_>>(),
+        d.null_seeds.len(),
+        d.simulations,
+        d.probes,
+        t.elapsed().as_secs_f64(),
+        d.verdict
+    );
+    for c in d.candidates.iter().chain(&d.inputs).filter(|c| c.refined) {
+        eprintln!(
+            "   {} {:.3} dchi2 {:.1} dBIC {:.1} vs_alt {:+.1} p {:.1e} p_null {:.1e} lambda {:.1}; data z {:.2}; controls z {:?}; gains {:?}",
+            c.effect,
+            c.fitted.first().map_or(f64::NAN, |f| f.value),
+            -c.delta_chi2,
+            c.delta_bic,
+            c.delta_bic_vs_best_alternative,
+            c.p_value,
+            c.p_null,
+            c.null_scale,
+            c.data_projection,
+            c.null_projections.iter().map(|z| (z * 100.0).round() / 100.0).collect::<Vec<_>>(),
+            c.null_gains.iter().map(|g| g.round()).collect::<Vec<_>>()
+        );
+    }
+    if let Some(x) = &d.discrimination {
+        for c in &x.conditions {
+            eprintln!(
+                "   separation {:.2} (max {:.2}) under {}",
+                c.rms_sigma, c.max_sigma, c.condition
+            );
+        }
+    }
+    d
+}
+
+/// A confusable effect and input: a calibration 3 degC off scales the PVB as a stiffer batch
+/// would (WLF at 20 degC: a_T^m = 1.36); the answer must call them equal (an effect and an input:
+/// confusable) and name a discriminating measurement. Near the detection limit: with the default
+/// 8 controls the improvement (dchi^2 277) is 9.3 x the null scale 29.7, p 0.016 (needs 0.0045),
+/// so the study asks for 32 controls (README, Shortfalls (3)).
 fn case_confusable(check: &mut impl FnMut(bool, String)) {
-    let d = run_case(
+    let mut opts = null_options();
+    opts.null_seeds = Some(opts.null_seeds.unwrap_or(32));
+    let d = run_null_with(
         "temperature reference 23 degC (confusable)",
-        &json!({"effects": [{"name": "temperature", "reference_c": 23.0}]}),
-        1051,
+        &study(
+            &json!({"effects": [{"name": "temperature", "reference_c": 23.0}]}),
+            1051,
+        ),
+        &opts,
     );
     check(
         d.verdict_kind == VerdictKind::Equal
             && d.discrimination.is_some()
             && names(&d, "temperature"),
         format!("confusable: {}", d.verdict),
+    );
+}
+
+/// A confusable pair of effects above the detection limit: a hidden Maxwell branch (`pvb_rate`,
+/// branch_ratio 1, tau 0.05 s) and a temperature calibration off (`temperature`) both stiffen
+/// the PVB at the test's rate: at 200 mm/s the 4 mm of the test take 0.02 s, under the branch's
+/// relaxation time, so the branch adds about g (1 - exp(-t / tau)) tau / t = 0.8-1 x the
+/// calibrated stiffness, and a WLF shift of the reference scales the stiffness by a_T^m. They
+/// differ in what a change of the loading time does (the branch relaxes at a slower grip, the
+/// shifted calibration does not) and in strength (the shift scales the soft bonds' strength too,
+/// the branch does not). The answer must call them equal and name a discriminating measurement
+/// that is a change of the loading rate or the temperature (checked by simulating it).
+fn case_confusable_rate(check: &mut impl FnMut(bool, String)) {
+    let d = run_null(
+        "pvb_rate 1 (confusable with temperature)",
+        &study(
+            &json!({"effects": [{"name": "pvb_rate", "branch_ratio": 1.0}]}),
+            1111,
+        ),
+    );
+    check(
+        d.verdict_kind == VerdictKind::Equal && names(&d, "pvb_rate") && names(&d, "temperature"),
+        format!("confusable rate/temperature: {}", d.verdict),
+    );
+    let cond = d.discrimination.as_ref().map(|x| x.condition.clone());
+    check(
+        cond.as_deref()
+            .is_some_and(|c| c.contains("grip speed") || c.contains("degC")),
+        format!("confusable rate/temperature: discriminating condition {cond:?}"),
+    );
+    // the named condition, simulated: a new specimen of the truth (seed 1121) under it must lie
+    // nearer the fitted `pvb_rate` than the fitted `temperature` (3-seed means, N50 10)
+    let Some(c) = cond else { return };
+    let mut change = serde_json::Map::new();
+    if let Some(v) = c
+        .strip_prefix("grip speed ")
+        .and_then(|r| r.strip_suffix(" mm/s"))
+    {
+        change.insert("speed_mm_s".into(), json!(v.parse::<f64>().unwrap()));
+    } else if let Some(v) = c
+        .strip_prefix("a test at ")
+        .and_then(|r| r.strip_suffix(" degC"))
+    {
+        change.insert("temperature_c".into(), json!(v.parse::<f64>().unwrap()));
+    } else {
+        return;
+    }
+    let fitted = |name: &str| -> Value {
+        let c = d.candidates.iter().find(|c| c.effect == name).unwrap();
+        let mut effects = vec![serde_json::to_value(&c.enable).unwrap()];
+        if name != "temperature" && change.contains_key("temperature_c") {
+            // the same WLF law in both, calibrated at the measured 20 degC (`discriminate.rs`)
+            effects.push(json!({"name": "temperature", "reference_c": 20.0}));
+        }
+        json!(effects)
+    };
+    let mean_curve = |effects: &Value, seeds: &[u64]| -> Vec<f64> {
+        let mut acc = vec![0.0; 40];
+        for &seed in seeds {
+            let mut spec = conditions(10.0);
+            for (k, v) in &change {
+                spec[k] = v.clone();
+            }
+            spec["effects"] = effects.clone();
+            spec["seed"] = json!(seed);
+            spec["snapshots"] = json!(0);
+            let r = simulate(&parse_spec(&spec).unwrap()).unwrap();
+            let (xs, fs) = (&r.curve.displacement_mm, &r.curve.force_n);
+            for (k, a) in acc.iter_mut().enumerate() {
+                let x = DISPLACEMENT_MM * (k + 1) as f64 / 40.0;
+                let j = xs.partition_point(|&v| v <= x).clamp(1, xs.len() - 1);
+                let f = fs[j - 1] + (fs[j] - fs[j - 1]) * (x - xs[j - 1]) / (xs[j] - xs[j - 1]);
+                *a += f / seeds.len() as f64;
+            }
+        }
+        acc
+    };
+    let mut truth = json!([{"name": "pvb_rate", "branch_ratio": 1.0}]);
+    if change.contains_key("temperature_c") {
+        truth
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"name": "temperature", "reference_c": 20.0}));
+    }
+    let specimen = mean_curve(&truth, &[1121]);
+    let rms = |a: &[f64]| -> f64 {
+        (a.iter()
+            .zip(&specimen)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            / a.len() as f64)
+            .sqrt()
+    };
+    let (e_rate, e_temp) = (
+        rms(&mean_curve(&fitted("pvb_rate"), &[1, 2, 3])),
+        rms(&mean_curve(&fitted("temperature"), &[1, 2, 3])),
+    );
+    eprintln!("   under {c}: the truth's specimen is {e_rate:.2} N rms from the fitted pvb_rate, {e_temp:.2} N from the fitted temperature");
+    check(
+        e_rate < e_temp,
+        format!("confusable rate/temperature: under {c} the truth is nearer temperature ({e_temp:.2} N) than pvb_rate ({e_rate:.2} N)"),
     );
 }
 
@@ -400,6 +577,12 @@ fn one_case_wrong_input() {
 
 #[test]
 #[ignore]
+fn one_case_confusable_rate() {
+    one_case(|c| case_confusable_rate(&mut |ok, w| c(ok, w)));
+}
+
+#[test]
+#[ignore]
 fn one_case_confusable() {
     one_case(|c| case_confusable(&mut |ok, w| c(ok, w)));
 }
@@ -415,7 +598,7 @@ fn false_alarm_rate_on_controls() {
     let mut alarms = vec![];
     let mut closest = vec![];
     for k in 0..CONTROLS {
-        let d = run_case(&format!("control {k}"), &json!({}), 2001 + 10 * k);
+        let d = run_null(&format!("control {k}"), &study(&json!({}), 2001 + 10 * k));
         let p = d
             .candidates
             .iter()

@@ -338,6 +338,23 @@ pub struct CandidateResult {
     /// Control pseudo-measurements behind `null_scale`.
     #[serde(default)]
     pub null_samples: usize,
+    /// Each control's improvement Delta_j behind `null_scale` (`null.rs`), in control-seed order.
+    #[serde(default)]
+    pub null_gains: Vec<f64>,
+    /// Each control's signed projection on the best trial's response direction, in units of the
+    /// combined uncertainty (g^T W r / sqrt(g^T W g)): where the controls sit along this
+    /// candidate's response (positive: the candidate's own sign).
+    #[serde(default)]
+    pub null_projections: Vec<f64>,
+    /// Each control's g^T W r_j on the same direction, unnormalised (chi^2 units): the pair
+    /// test of `verdict.rs` takes the difference of two candidates' values per control.
+    #[serde(default)]
+    pub null_cross: Vec<f64>,
+    /// The data's signed projection on the same direction (same units as `null_projections`).
+    #[serde(default = "nan")]
+    #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
+    #[schema(nullable)] // NaN is written as null
+    pub data_projection: f64,
     /// Goodness of fit of the candidate's residual (p of chi^2 n_eff / n on n_eff - k dof).
     #[serde(default)]
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
@@ -1148,7 +1165,16 @@ fn result_of(
     };
     let d = chi2 - base.chi2;
     let p_threshold = alpha / tests.max(1) as f64;
-    let sig = significance(chi2, ne, k, cmp.is_some(), sens, base, p_threshold, nf);
+    let sig = significance(
+        chi2,
+        ne,
+        k,
+        cmp.is_some(),
+        sens,
+        base,
+        p_threshold,
+        nf.as_ref(),
+    );
     let delta = intervals::threshold(base.n, ne, chi2, k);
     // the profile: the refined trials plus the baseline, the trial at the neutral value (known,
     // no run), which bounds a strong effect's interval on its neutral side
@@ -1183,8 +1209,15 @@ fn result_of(
         p_threshold: sig.p_threshold,
         tests,
         p_null: sig.p_null,
-        null_scale: nf.map_or(f64::NAN, |n| n.lambda),
-        null_samples: nf.map_or(0, |n| n.samples),
+        null_scale: nf.as_ref().map_or(f64::NAN, |n| n.lambda),
+        null_samples: nf.as_ref().map_or(0, |n| n.samples),
+        null_gains: nf.as_ref().map(|n| n.gains.clone()).unwrap_or_default(),
+        null_projections: nf
+            .as_ref()
+            .map(|n| n.projections.clone())
+            .unwrap_or_default(),
+        null_cross: nf.as_ref().map(|n| n.cross.clone()).unwrap_or_default(),
+        data_projection: nf.as_ref().map_or(f64::NAN, |n| n.data_projection),
         gof_p: sig.gof_p,
         significant: sig.significant,
         best_alternative: None,
@@ -1229,7 +1262,7 @@ fn significance(
     sens: bool,
     base: &Base,
     p_threshold: f64,
-    nf: Option<NullFit>,
+    nf: Option<&NullFit>,
 ) -> Significance {
     let d = chi2 - base.chi2;
     let dof2 = (ne - k as f64).max(1.0);
@@ -1635,11 +1668,16 @@ struct Control {
     chi2_0: f64,
 }
 
-/// The null scale of one candidate: lambda from `samples` control improvements.
-#[derive(Clone, Copy)]
+/// The null scale of one candidate: lambda from `samples` control improvements, with the
+/// figures behind it (per-control gains and signed projections, the data's projection).
+#[derive(Clone)]
 struct NullFit {
     lambda: f64,
     samples: usize,
+    gains: Vec<f64>,
+    projections: Vec<f64>,
+    cross: Vec<f64>,
+    data_projection: f64,
 }
 
 /// Run the baseline on the control seeds (one single-seed prediction per seed).
@@ -1834,6 +1872,59 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
                 .collect()
         })
         .collect();
+    // the best trial's direction (the fitted response), for the signed projections
+    let best_dir: Option<Vec<f64>> = ev
+        .stats(&[c.trial(r.model, &c.current())], r.ms, r.seeds, None)
+        .remove(0)
+        .ok()
+        .map(|s| {
+            s.iter()
+                .zip(&mu0)
+                .flat_map(|(s, m0)| {
+                    s.mean
+                        .iter()
+                        .zip(m0)
+                        .map(|(a, b)| a - b)
+                        .collect::<Vec<_>>()
+                })
+                .collect()
+        });
+    // (g^T W r, sqrt(g^T W g)) on the best trial's direction g
+    let cross = |resid: &[f64], w: &[f64]| -> (f64, f64) {
+        let Some(g) = &best_dir else {
+            return (f64::NAN, f64::NAN);
+        };
+        let (mut gr, mut gg) = (0.0, 0.0);
+        for ((r, g), w) in resid.iter().zip(g).zip(w) {
+            gr += g * w * r;
+            gg += g * w * g;
+        }
+        (gr, gg.sqrt())
+    };
+    let signed = |resid: &[f64], w: &[f64]| -> f64 {
+        let (gr, norm) = cross(resid, w);
+        if norm > 0.0 {
+            gr / norm
+        } else {
+            f64::NAN
+        }
+    };
+    let flat_resid = |y: &[Vec<f64>]| -> Vec<f64> {
+        y.iter()
+            .zip(&mu0)
+            .flat_map(|(y, m0)| y.iter().zip(m0).map(|(a, b)| a - b).collect::<Vec<_>>())
+            .collect()
+    };
+    let projections: Vec<f64> = ctl
+        .iter()
+        .map(|k| signed(&flat_resid(&k.y), &inverse(&k.w)))
+        .collect();
+    let crosses: Vec<f64> = ctl
+        .iter()
+        .map(|k| cross(&flat_resid(&k.y), &inverse(&k.w)).0)
+        .collect();
+    let ys: Vec<Vec<f64>> = r.ms.iter().map(|m| m.y.clone()).collect();
+    let data_projection = signed(&flat_resid(&ys), &inverse(r.weights));
     let deltas: Vec<f64> = ctl
         .iter()
         .map(|k| {
@@ -1857,6 +1948,10 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
     NullFit {
         lambda: null::scale(&deltas, c.axes.len()),
         samples: deltas.iter().filter(|d| d.is_finite()).count(),
+        gains: deltas,
+        projections,
+        cross: crosses,
+        data_projection,
     }
 }
 
@@ -1924,12 +2019,42 @@ fn best_alternatives(v: &mut [CandidateResult]) {
             Some(&(o, ob)) => (Some(v[o].effect.clone()), b - ob),
             None => (None, f64::NAN),
         };
+        // within the packing scatter of the pair's chi^2 difference: not ahead of it either
+        let tied = other.is_some_and(|&(o, _)| verdict::tied(&v[k], &v[o]));
         let c = &mut v[k];
         c.best_alternative = name;
         c.delta_bic_vs_best_alternative = diff;
         c.significant_vs_best_alternative =
-            c.significant && (diff.is_nan() || diff < -verdict::EQUAL_DELTA_BIC);
+            c.significant && (diff.is_nan() || (diff < -verdict::EQUAL_DELTA_BIC && !tied));
     }
+}
+
+/// The alternatives as simulated under a condition at test temperature `t_var` when the
+/// measurement was at `t_meas`: one without the `temperature` effect gets it at the reference
+/// `t_meas` (neutral there, `bounds.rs`), so both carry the same WLF law to the other
+/// temperature. Why: without it the baseline PVB does not depend on temperature at all, and a
+/// test at 0 degC would "separate" a stiffer PVB batch from a calibration offset by the whole
+/// WLF shift that real PVB shows under either explanation - a difference of the model, not of
+/// the two explanations. Unchanged at the measured temperature.
+fn with_temperature_law(tr: &[Trial], t_meas: Option<f64>, t_var: Option<f64>) -> Vec<Trial> {
+    let (Some(tm), Some(tv)) = (t_meas, t_var) else {
+        return tr.to_vec();
+    };
+    if (tm - tv).abs() < 1e-9 {
+        return tr.to_vec();
+    }
+    tr.iter()
+        .map(|t| {
+            let mut t = t.clone();
+            if !t.effects.iter().any(|e| e.name == "temperature") {
+                t.effects.push(EffectSpec {
+                    name: "temperature".into(),
+                    params: BTreeMap::from([("reference_c".to_string(), tm)]),
+                });
+            }
+            t
+        })
+        .collect()
 }
 
 /// Simulate two fitted alternatives under other conditions and name the most telling one.
@@ -1946,11 +2071,15 @@ fn discriminating(
     let template = ms.iter().find(|m| m.kind == MeasuredKind::Curve)?;
     let noise_rel = rms(&template.sd) / rms(&template.y).max(1e-300);
     let vars = discriminate::variants(template);
+    // the measured test temperature: the calibration the baseline holds there
+    let t_meas = template.plan(&[], 0).map(|p| p.temperature_c).ok();
     let results: Vec<Result<(ModelStats, ModelStats), String>> = vars
         .par_iter()
         .map(|(_, m)| {
             let one = std::slice::from_ref(m);
-            let mut s = ev.stats(tr, one, seeds, ev.budget).into_iter();
+            let t_var = m.plan(&[], 0).map(|p| p.temperature_c).ok();
+            let tr = with_temperature_law(tr, t_meas, t_var);
+            let mut s = ev.stats(&tr, one, seeds, ev.budget).into_iter();
             let a = s.next().unwrap_or_else(|| Err("no result".into()))?;
             let b = s.next().unwrap_or_else(|| Err("no result".into()))?;
             Ok((a[0].clone(), b[0].clone()))

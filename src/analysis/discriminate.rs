@@ -9,7 +9,10 @@
 //! Under each condition j the expected uncertainty of a new measurement of
 //! the difference is sigma_j = sqrt((e rms(y_a))^2 + sd_a,j^2 + sd_b,j^2), with e the relative
 //! noise of the measured curve and sd_a, sd_b the ensembles' spreads, and the separation is the rms
-//! over the curve of (y_a - y_b) / sigma. The condition with the largest separation is named, with
+//! over the curve of (y_a - y_b) / sigma. At another test temperature an alternative without the
+//! `temperature` effect is simulated with it at the measured temperature as reference
+//! (`diagnose::with_temperature_law`): both then carry the same WLF law, so the separation is
+//! the two explanations' and not the missing temperature law's. The condition with the largest separation is named, with
 //! its separation next to the one under the measured conditions (small, since both fit there).
 
 use super::ensemble::ModelStats;

@@ -7,8 +7,23 @@
 //!   goodness-of-fit p >= [`GOF_P`]) and no other comes within [`EQUAL_DELTA_BIC`];
 //! - `partial`: the best significant candidate leaves a structured residual (p < [`GOF_P`]); the
 //!   words name the regime / condition where it remains and the share of the misfit explained;
-//! - `equal`: two or more significant candidates within [`EQUAL_DELTA_BIC`] of the best: the data
-//!   cannot tell them apart, and a discriminating measurement is proposed (`discriminate.rs`).
+//! - `equal`: two or more significant candidates the data cannot tell apart: within
+//!   [`EQUAL_DELTA_BIC`] of the best, or [`tied`] with it (their chi^2 difference within the
+//!   scatter one specimen's packing puts on it); a discriminating measurement is proposed
+//!   (`discriminate.rs`).
+//!
+//! Why the second test: the effective dBIC scales each candidate's chi^2 by its *own* n_eff (the
+//! lag-1 autocorrelation of its residual), so of two fits with the same chi^2 one can lead by
+//! 10-15 on a 3 % difference of n_eff; and a specimen on another packing seed moves the two
+//! candidates' chi^2 by different amounts when their responses differ in shape. The null's J
+//! controls measure that (`null.rs`): on the residual r_j of control j (against the baseline
+//! mean) the chi^2 difference of two fixed fits a, b changes by 2 r_j^T W (g_a - g_b), g the
+//! fitted responses (`CandidateResult::null_cross` holds r_j^T W g per control). Its sd is
+//! estimated as the rms over the controls about zero (the specimen shares the ensemble mean's own
+//! offset with every control, as in `intervals.rs`), and the pair is tied when
+//! |chi^2_a - chi^2_b| <= t_0.975,J x that sd: a 95 % two-sided statement that the data do not
+//! prefer one (fits held fixed: to first order; the refit of each candidate absorbs a part of
+//! the deviation along its own response).
 //!
 //! An input (a specimen dimension or calibrated constant) is worded as "check the specimen",
 //! never as missing physics; an input and an effect within [`EQUAL_DELTA_BIC`] are "confusable".
@@ -80,6 +95,36 @@ fn what(c: &CandidateResult) -> String {
     }
 }
 
+/// The sd of the chi^2 difference of candidates `a` and `b` that one specimen's packing causes,
+/// from the controls: 2 rms_j(x_a,j - x_b,j), x = `null_cross` (see the module header); None
+/// without two or more common controls.
+pub fn chi2_difference_sd(a: &CandidateResult, b: &CandidateResult) -> Option<f64> {
+    let (xa, xb) = (&a.null_cross, &b.null_cross);
+    if xa.len() != xb.len() || xa.len() < 2 {
+        return None;
+    }
+    let d: Vec<f64> = xa
+        .iter()
+        .zip(xb)
+        .map(|(p, q)| p - q)
+        .filter(|v| v.is_finite())
+        .collect();
+    if d.len() < 2 {
+        return None;
+    }
+    Some(2.0 * (d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64).sqrt())
+}
+
+/// Whether the data cannot prefer `a` or `b`: |chi^2_a - chi^2_b| within t_0.975,J times
+/// [`chi2_difference_sd`] (J the controls behind it; false without controls).
+pub fn tied(a: &CandidateResult, b: &CandidateResult) -> bool {
+    let Some(sd) = chi2_difference_sd(a, b) else {
+        return false;
+    };
+    let j = a.null_cross.len() as f64;
+    (a.chi2 - b.chi2).abs() <= super::intervals::student_t(j) * sd
+}
+
 /// Decide from the baseline's goodness of fit and the candidates (effects and inputs together).
 pub fn decide(
     baseline_gof_p: f64,
@@ -95,10 +140,10 @@ pub fn decide(
     let equals: Vec<&CandidateResult> = sig[1..]
         .iter()
         .copied()
-        .filter(|c| c.delta_bic - best.delta_bic < EQUAL_DELTA_BIC)
+        .filter(|c| c.delta_bic - best.delta_bic < EQUAL_DELTA_BIC || tied(best, c))
         .collect();
     if !equals.is_empty() {
-        return equally_good(best, &sig, &equals);
+        return equally_good(best, &equals);
     }
     explains(best)
 }
@@ -145,13 +190,9 @@ fn no_significant(
     }
 }
 
-/// Several significant candidates within `EQUAL_DELTA_BIC` of the best (`sig` sorted by dBIC,
-/// `equals` the ones after the best that tie with it).
-fn equally_good(
-    best: &CandidateResult,
-    sig: &[&CandidateResult],
-    equals: &[&CandidateResult],
-) -> Decision {
+/// Several significant candidates the data cannot tell apart: the best and `equals`, the ones
+/// after it that tie with it (dBIC margin or [`tied`]).
+fn equally_good(best: &CandidateResult, equals: &[&CandidateResult]) -> Decision {
     let names = |v: &[&CandidateResult]| v.iter().map(|c| c.effect.clone()).collect::<Vec<_>>();
     let mixed = equals.iter().any(|c| c.class != best.class);
     let list = std::iter::once(best)
@@ -165,8 +206,23 @@ fn equally_good(
         best_class: Some(best.class.clone()),
         equals: names(equals),
         words: format!(
-            "{} explain the misfit equally well (effective dBIC within {EQUAL_DELTA_BIC}){}: {list}",
-            names(&sig[..=equals.len()]).join(" and "),
+            "{} explain the misfit equally well (effective dBIC within {EQUAL_DELTA_BIC}, or chi^2 within the 95 % scatter one specimen's packing puts on their difference{}){}: {list}",
+            std::iter::once(best.effect.as_str())
+                .chain(equals.iter().map(|c| c.effect.as_str()))
+                .collect::<Vec<_>>()
+                .join(" and "),
+            equals
+                .iter()
+                .map(|c| format!(
+                    "; {}: chi^2 {:+.1}, dBIC {:+.1}{}",
+                    c.effect,
+                    c.chi2 - best.chi2,
+                    c.delta_bic - best.delta_bic,
+                    chi2_difference_sd(best, c)
+                        .map(|sd| format!(", scatter sd {sd:.1}"))
+                        .unwrap_or_default()
+                ))
+                .collect::<String>(),
             if mixed { "; an input and an effect are confusable here" } else { "" }
         ),
     }
@@ -199,5 +255,57 @@ fn explains(best: &CandidateResult) -> Decision {
         best_class: Some(best.class.clone()),
         equals: vec![],
         words,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn cand(name: &str, chi2: f64, dbic: f64, cross: &[f64]) -> CandidateResult {
+        serde_json::from_value(json!({
+            "rank": 0, "class": "effect", "effect": name, "description": "", "literature": "",
+            "enable": {"name": name}, "fitted": [], "chi2": chi2, "reduced_chi2": 1.0,
+            "error_left": 0.0, "delta_chi2": chi2 - 500.0, "delta_aic": 0.0, "delta_bic": dbic,
+            "share_of_misfit": 1.0, "significant": true, "refined": true, "sensitive": true,
+            "evaluations": 1, "trials": [], "notes": [], "words": "", "gof_p": 0.5,
+            "null_cross": cross
+        }))
+        .unwrap()
+    }
+
+    #[test]
+    fn chi2_difference_sd_is_twice_the_rms_of_the_cross_differences() {
+        // differences 3, -3, 3, -3: rms 3, sd 6
+        let a = cand("a", 100.0, -50.0, &[4.0, -1.0, 5.0, 0.0]);
+        let b = cand("b", 110.0, -40.0, &[1.0, 2.0, 2.0, 3.0]);
+        assert!((chi2_difference_sd(&a, &b).unwrap() - 6.0).abs() < 1e-12);
+        // 10 <= t_0.975,4 (2.776) x 6: tied; 20 is not
+        assert!(tied(&a, &b) && tied(&b, &a));
+        let far = cand("far", 120.0, -30.0, &[1.0, 2.0, 2.0, 3.0]);
+        assert!(!tied(&a, &far));
+        // without controls nothing ties by scatter
+        assert!(!tied(
+            &cand("x", 100.0, 0.0, &[]),
+            &cand("y", 100.0, 0.0, &[])
+        ));
+    }
+
+    #[test]
+    fn a_tie_by_scatter_is_equal_and_a_clear_lead_explains() {
+        // b is 10 behind in dBIC (outside the margin 2) but its chi^2 is within the scatter
+        let a = cand("a", 100.0, -50.0, &[4.0, -1.0, 5.0, 0.0]);
+        let b = cand("b", 101.0, -40.0, &[1.0, 2.0, 2.0, 3.0]);
+        let d = decide(1e-6, 3.0, &[], &[&a, &b]);
+        assert_eq!(d.kind, VerdictKind::Equal);
+        assert_eq!(
+            (d.best.as_deref(), d.equals.clone()),
+            (Some("a"), vec!["b".to_string()])
+        );
+        // the same lead with controls that agree on both (no scatter of the difference)
+        let a = cand("a", 100.0, -50.0, &[1.0, 2.0, 2.0, 3.0]);
+        let d = decide(1e-6, 3.0, &[], &[&a, &b]);
+        assert_eq!(d.kind, VerdictKind::Explains, "{}", d.words);
     }
 }
