@@ -538,9 +538,10 @@ fn case_offset(check: &mut impl FnMut(bool, String)) {
     );
 }
 
-/// The cases that do not pass yet (README, Validation loop: the table and the shortfalls: the
-/// confusable pair is not significant, the wrong input is invisible at coarse resolution). Run
-/// with `--ignored`.
+/// The cases too slow for CI or that do not pass yet (README, Validation loop: the table and the
+/// shortfalls): the confusable pairs pass (the 23 degC one with 32 controls, at the detection
+/// limit; each took ~16 min under load 10-19, not timed idle), the wrong input is invisible at
+/// coarse resolution. Run with `--ignored`.
 #[test]
 #[ignore = "shortfalls at coarse resolution, see README Validation loop"]
 fn validation_loop_harder_cases() {
@@ -552,6 +553,7 @@ fn validation_loop_harder_cases() {
         }
     };
     case_confusable(&mut check);
+    case_confusable_rate(&mut check);
     case_wrong_input(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
     assert!(fails.is_empty(), "{}", fails.join("\n"));
