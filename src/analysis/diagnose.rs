@@ -338,7 +338,8 @@ pub struct CandidateResult {
     /// Control pseudo-measurements behind `null_scale`.
     #[serde(default)]
     pub null_samples: usize,
-    /// Each control's improvement Delta_j behind `null_scale` (`null.rs`), in control-seed order.
+    /// Each control's improvement Delta_j behind `null_scale` (`null.rs`), in control-seed order
+    /// (this and the next two lists are empty when a value could not be computed).
     #[serde(default)]
     pub null_gains: Vec<f64>,
     /// Each control's signed projection on the best trial's response direction, in units of the
@@ -1211,12 +1212,12 @@ fn result_of(
         p_null: sig.p_null,
         null_scale: nf.as_ref().map_or(f64::NAN, |n| n.lambda),
         null_samples: nf.as_ref().map_or(0, |n| n.samples),
-        null_gains: nf.as_ref().map(|n| n.gains.clone()).unwrap_or_default(),
+        null_gains: nf.as_ref().map(|n| finite(&n.gains)).unwrap_or_default(),
         null_projections: nf
             .as_ref()
-            .map(|n| n.projections.clone())
+            .map(|n| finite(&n.projections))
             .unwrap_or_default(),
-        null_cross: nf.as_ref().map(|n| n.cross.clone()).unwrap_or_default(),
+        null_cross: nf.as_ref().map(|n| finite(&n.cross)).unwrap_or_default(),
         data_projection: nf.as_ref().map_or(f64::NAN, |n| n.data_projection),
         gof_p: sig.gof_p,
         significant: sig.significant,
@@ -1234,6 +1235,16 @@ fn result_of(
             .unwrap_or_default(),
         notes,
         words,
+    }
+}
+
+/// The values if all are finite, else none: a NaN would be written as null, which a list of
+/// numbers cannot read back (and the per-control order must hold).
+fn finite(v: &[f64]) -> Vec<f64> {
+    if v.iter().all(|x| x.is_finite()) {
+        v.to_vec()
+    } else {
+        vec![]
     }
 }
 
