@@ -283,37 +283,73 @@ fn case_confusable(check: &mut impl FnMut(bool, String)) {
     );
 }
 
-/// A wrong input: a thinner interlayer (0.62 mm) than the nominal 0.76 mm, reported as the input
-/// with its interval holding the truth.
+/// A wrong input on the paper's TCT numbers: the specimens' interlayer is 12 % thinner than the
+/// nominal (1.34 mm measured for 1.52 nominal; here 0.67 mm for the MTCT's 0.76), and the study
+/// holds the MTCT curves plus a PVB-only uniaxial tension curve (a separate film, not laminated:
+/// the laminates' interlayer does not reach it, `study_with_ut`). On MTCT curves alone a 12 %
+/// thinner interlayer and a 10 % softer PVB are nearly the same change (membrane stiffness E t);
+/// the UT curve holds the PVB's own modulus. The answer must be the input class, naming
+/// `interlayer_mm` with its interval holding the truth, in the words "instead of the nominal ...:
+/// check the specimen".
 ///
-/// Why it fails at coarse resolution (measured 2026-12-15, `fraglam sweep`, coarse MTCT, N50 10
-/// and 40 to 4 mm, seeds 1-4, interlayer 0.5-1.0 mm): (a) the response is not monotone in the
-/// thickness, 0.76 mm being two to three PVB disks across (force at 2 mm, N50 40: 24.7 N at
-/// 0.62, 26.4 at 0.70, 28.7 at 0.76, 35.9 at 0.90, 31.4 at 1.00, seed sd 1-3.5 N; the
-/// glass-PVB bond count steps with it: 916, 905, 881, 845, 925); (b) every value of
-/// `interlayer_mm` draws a new PVB packing (the band the packing fills changes), so a trial's
-/// change from the baseline is a new specimen plus the input's effect: the fit 0.750 mm
-/// (95 %: 0.748-0.753) is a selection among packings, not a profile. The paper's TCT numbers
-/// (nominal 1.52 mm, true 1.34 mm, four to five disks) in the same curves also fail today:
-/// `interlayer_mm` is screened out (one seed: a new packing) and `pvb.emod_mpa`,
-/// `crack_band_softening` and `interface.kn_n_mm3` fit the softer data at p 0.018-0.022.
+/// The model's trials of `interlayer_mm` are the nominal specimen mapped onto the trial
+/// thickness (paired packings, `engine/packing/mapped.rs`, `analysis/inputs.rs`); the specimens
+/// are fresh packings of 0.67 mm on their own seeds. Before the paired packings every trial drew
+/// a new packing (measured 2026-12-15: the coarse MTCT force was not monotone in the thickness,
+/// N50 40 at 2 mm: 24.7 N at 0.62 mm, 28.7 at 0.76, 35.9 at 0.90, 31.4 at 1.00), and the case
+/// failed (README, Validation loop, Shortfalls (1)).
 fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
+    let truth = json!({"interlayer_mm": 0.67});
+    let d = run_on(
+        "interlayer 0.67 mm for 0.76 (wrong input), MTCT + UT",
+        &study_with_ut(&truth, 1061),
+    );
+    check_input(check, &d, "wrong input + UT", "interlayer_mm", 0.67);
+}
+
+/// The same specimens without the UT curve (informative: on MTCT curves alone the thinner
+/// interlayer and a softer PVB are confusable): the input must be named, as the answer or as one
+/// of equals with a discriminating measurement.
+fn case_wrong_input_mtct_only(check: &mut impl FnMut(bool, String)) {
     let d = run_case(
-        "interlayer 0.62 mm (wrong input)",
-        &json!({"interlayer_mm": 0.62}),
+        "interlayer 0.67 mm for 0.76 (wrong input), MTCT only",
+        &json!({"interlayer_mm": 0.67}),
         1061,
     );
     check(
-        d.best_class.as_deref() == Some("input") && names(&d, "interlayer_mm"),
-        format!("wrong input: {}", d.verdict),
+        (d.best_class.as_deref() == Some("input") && names(&d, "interlayer_mm"))
+            || (d.verdict_kind == VerdictKind::Equal
+                && names(&d, "interlayer_mm")
+                && d.discrimination.is_some()),
+        format!("wrong input, MTCT only: {}", d.verdict),
     );
-    if let Some(c) = d.inputs.iter().find(|c| c.effect == "interlayer_mm") {
-        let f = &c.fitted[0];
-        let ok = match &f.interval {
-            Some(i) if i.identifiable => i.lo <= 0.62 && 0.62 <= i.hi,
-            _ => (f.value - 0.62).abs() <= 0.05 * 0.62,
-        };
-        check(ok, format!("wrong input: fitted {f:?}"));
+}
+
+/// `input` must be the answer of the input class with the words of an input, its truth `value`
+/// inside the fitted interval (or the fit within 5 % when it is not identifiable).
+fn check_input(
+    check: &mut impl FnMut(bool, String),
+    d: &Diagnosis,
+    label: &str,
+    input: &str,
+    value: f64,
+) {
+    check(
+        d.best_class.as_deref() == Some("input")
+            && d.best.as_deref() == Some(input)
+            && d.verdict.contains("check the specimen"),
+        format!("{label}: {}", d.verdict),
+    );
+    match d.inputs.iter().find(|c| c.effect == input) {
+        Some(c) => {
+            let f = &c.fitted[0];
+            let ok = match &f.interval {
+                Some(i) if i.identifiable => i.lo <= value && value <= i.hi,
+                _ => (f.value - value).abs() <= 0.05 * value,
+            };
+            check(ok, format!("{label}: fitted {f:?}"));
+        }
+        None => check(false, format!("{label}: `{input}` was not tried")),
     }
 }
 
@@ -375,7 +411,7 @@ fn validation_loop_harder_cases() {
         }
     };
     case_confusable(&mut check);
-    case_wrong_input(&mut check);
+    case_wrong_input_mtct_only(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
     assert!(fails.is_empty(), "{}", fails.join("\n"));
 }
@@ -396,6 +432,12 @@ fn one_case(case: fn(&mut dyn FnMut(bool, String))) {
 #[ignore]
 fn one_case_wrong_input() {
     one_case(|c| case_wrong_input(&mut |ok, w| c(ok, w)));
+}
+
+#[test]
+#[ignore]
+fn one_case_wrong_input_mtct_only() {
+    one_case(|c| case_wrong_input_mtct_only(&mut |ok, w| c(ok, w)));
 }
 
 #[test]

@@ -8,6 +8,14 @@
 //! `interlayer_mm`, or a nested one such as `pvb.emod_mpa`) and re-validating the plan, so every
 //! value goes through the same checks as a user's spec.
 //!
+//! Paired packings: the interlayer thickness is the one input that changes the PVB packing (the
+//! band it fills). A trial value is applied with `packing_interlayer_mm` pinned to the nominal
+//! thickness, so the trial is the nominal specimen (its packing and bond network) mapped onto
+//! the trial thickness (`engine/packing/mapped.rs`), not a new specimen: the change a trial makes
+//! is the input's effect alone and continuous in the value. The field is set on trials only
+//! (a measurement's own conditions, and so the baseline, pack at their interlayer as before), and
+//! a trial at the nominal value is the fresh packing bit for bit (map = identity).
+//!
 //! Each input belongs to some specimens: the laminate's dimensions and its interface to the
 //! laminated tests (TCT, MTCT), the PVB modulus to every test of that material. A PVB-only
 //! uniaxial tension (UT) film is a separate sample of the sheet, not laminated, cut on its own,
@@ -30,6 +38,9 @@ pub struct InputInfo {
     pub source: &'static str,
     /// The tests whose specimens have this input (`TestKind::as_str`).
     pub tests: &'static [&'static str],
+    /// The spec field that pins the packing to the nominal value, for an input that would
+    /// otherwise repack the specimen (module header).
+    pub paired_by: Option<&'static str>,
 }
 
 const LAMINATES: &[&str] = &["tct", "mtct"];
@@ -44,6 +55,7 @@ pub const INPUTS: &[InputInfo] = &[
         hi_factor: 1.05,
         source: "lamination squeezes the interlayer: the paper's TCT specimens, nominal 1.52 mm, measured about 1.34 mm (-12 %) (Wang et al. 2022)",
         tests: LAMINATES,
+        paired_by: Some("packing_interlayer_mm"),
     },
     InputInfo {
         name: "glass_mm",
@@ -53,6 +65,7 @@ pub const INPUTS: &[InputInfo] = &[
         hi_factor: 1.05,
         source: "float glass thickness tolerance +-0.2 mm for 4-6 mm sheets (EN 572-2)",
         tests: LAMINATES,
+        paired_by: None,
     },
     InputInfo {
         name: "width_mm",
@@ -62,6 +75,7 @@ pub const INPUTS: &[InputInfo] = &[
         hi_factor: 1.03,
         source: "cutting tolerance about +-1 mm on a 40 mm wide specimen (our estimate)",
         tests: LAMINATES,
+        paired_by: None,
     },
     InputInfo {
         name: "pvb.emod_mpa",
@@ -71,6 +85,7 @@ pub const INPUTS: &[InputInfo] = &[
         hi_factor: 1.5,
         source: "PVB products and batches differ in stiffness by tens of percent at room temperature (Hooper, Blackman & Dear 2012); our range",
         tests: &["ut", "tct", "mtct"],
+        paired_by: None,
     },
     InputInfo {
         name: "interface.kn_n_mm3",
@@ -80,6 +95,7 @@ pub const INPUTS: &[InputInfo] = &[
         hi_factor: 2.0,
         source: "calibrated, not measured (the paper's Table 2); a factor of 2 either way (our estimate)",
         tests: LAMINATES,
+        paired_by: None,
     },
 ];
 
@@ -112,6 +128,11 @@ pub fn apply(info: &InputInfo, m: &Measurement, factor: f64) -> Result<Measureme
     }
     let value = nominal(info, &base) * factor;
     let mut out = m.clone();
+    if let Some(field) = info.paired_by {
+        // the nominal specimen mapped onto the trial value (a given reference is kept)
+        let pinned = base.packing_interlayer_mm.unwrap_or(nominal(info, &base));
+        out.conditions.insert(field.into(), Value::from(pinned));
+    }
     match info.name.split_once('.') {
         None => {
             out.conditions.insert(info.name.into(), Value::from(value));

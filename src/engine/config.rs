@@ -229,6 +229,12 @@ pub struct Plan {
     pub width_mm: f64,
     /// Interlayer thickness, mm (the film's out-of-plane thickness for UT).
     pub interlayer_mm: f64,
+    /// Interlayer thickness (mm) at which the laminate's PVB packing and bond network are built
+    /// and then mapped onto `interlayer_mm` (`packing/mapped.rs`: paired packings, so a study of
+    /// the thickness keeps one specimen), if the spec sets one; None packs at `interlayer_mm`.
+    /// Not serialised when None, so specs without it keep their canonical JSON (cache keys).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub packing_interlayer_mm: Option<f64>,
     /// Glass sheet thickness, mm.
     pub glass_mm: f64,
     /// Crack position along the specimen (TCT), mm.

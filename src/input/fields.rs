@@ -338,6 +338,8 @@ pub static FIELDS: &[Field] = &[
         "specimen width: out of plane for TCT/MTCT, in plane for UT"),
     number("interlayer_mm", "mm", ByTest([0.76, 1.34, 0.76]), pos(50.0), ALL,
         "PVB thickness (UT: the film's out-of-plane thickness)"),
+    number("packing_interlayer_mm", "mm", DefaultValue::Absent, pos(50.0), LAMINATES,
+        "interlayer thickness at which the PVB packing and its bonds are built, then mapped onto interlayer_mm (paired packings: the diagnosis sets it to the nominal thickness so every trial thickness is the same specimen; 0.5-2 x interlayer_mm, bumpy interface only); default: packed at interlayer_mm"),
     number("glass_mm", "mm", Num(5.0), pos(100.0), LAMINATES, "glass sheet thickness"),
     number("crack_x_mm", "mm", DefaultValue::Derived("length_mm / 2"), pos(2000.0), TCT,
         "crack position along the specimen; at least two glass disk radii from either end"),

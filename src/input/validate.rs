@@ -34,6 +34,8 @@ pub(super) fn plan(input: &Input) -> Result<Plan, SpecError> {
         length_mm: geometry.length_mm,
         width_mm: geometry.width_mm,
         interlayer_mm: geometry.interlayer_mm,
+        // (inputs helper, issue 13: paired packings of the interlayer thickness)
+        packing_interlayer_mm: packing_interlayer(input, geometry.interlayer_mm)?,
         glass_mm: geometry.glass_mm,
         crack_x_mm: geometry.crack_x_mm,
         temperature_c: input.num("temperature_c")?,
@@ -52,6 +54,35 @@ pub(super) fn plan(input: &Input) -> Result<Plan, SpecError> {
     check_size(&plan)?;
     check_interface(&plan)?;
     Ok(plan)
+}
+
+/// `packing_interlayer_mm` (paired packings, `engine/packing/mapped.rs`): within a factor 0.5-2
+/// of `interlayer_mm` (the map compresses or stretches the band by that factor) and only with the
+/// bumpy interface (the smooth wall finds its first PVB layer at the built geometry, which the
+/// map does not carry over). (inputs helper, issue 13.)
+fn packing_interlayer(input: &Input, interlayer_mm: f64) -> Result<Option<f64>, SpecError> {
+    let Some(t_ref) = input.opt_num("packing_interlayer_mm")? else {
+        return Ok(None);
+    };
+    let ratio = interlayer_mm / t_ref;
+    if !(0.5..=2.0).contains(&ratio) {
+        return Err(SpecError::new(
+            "packing_interlayer_mm",
+            format!(
+                "interlayer_mm {} is {} x packing_interlayer_mm {}: the packing map needs 0.5-2",
+                num(interlayer_mm),
+                num(ratio),
+                num(t_ref)
+            ),
+        ));
+    }
+    if input.choice::<InterfaceShape>("interface.shape") == InterfaceShape::Smooth {
+        return Err(SpecError::new(
+            "packing_interlayer_mm",
+            "a mapped packing needs `interface.shape` `bumpy`".to_string(),
+        ));
+    }
+    Ok(Some(t_ref))
 }
 
 /// The smooth glass wall keeps anchor members that reach over a crack line into the next

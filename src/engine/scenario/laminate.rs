@@ -43,6 +43,15 @@
 //! it depend on the glass disk radius (docs/fidelity.md, section 3). A real interlayer cannot
 //! glue the two faces of a glass crack together through one grain; with this rule the load
 //! across a crack goes through the PVB packing only.
+//!
+//! Paired packings (`packing_interlayer_mm`, bumpy interface): the PVB is packed and the bond
+//! network found at the reference thickness t_ref (the top glass row at t_ref + r_g), then the
+//! PVB is mapped onto the plan's interlayer t and every reference bond is made stress-free at the
+//! mapped geometry with the Voigt stiffness factor of `packing/mapped.rs` (PVB-PVB bonds; the
+//! glass-PVB bonds keep their reference section, so the interface keeps its Table 2 stiffness
+//! and strength per unit length: x is not mapped). A PVB disk keeps the mass of its reference
+//! disk times s = t / t_ref (the mass of the band is proportional to its thickness). Without
+//! the field, or with t_ref = t, the specimen is the fresh packing of t, bit for bit.
 
 use super::glass_wall::{self, Face, NO_FACE_BODY};
 use super::materials::{self, BOND_GAP};
@@ -50,6 +59,7 @@ use super::Specimen;
 use crate::engine::config::{Adhesion, GlassModel, InterfaceShape, Plan};
 use crate::engine::contact::neighbor::Grid;
 use crate::engine::packing::cache::PackingCache;
+use crate::engine::packing::mapped::ThicknessMap;
 use crate::engine::packing::{expansive, hex};
 use crate::engine::world::{Body, BondClass, Kinematics, Law, Material, World, NO_BODY, NO_SHEET};
 use crate::engine::EngineError;
@@ -123,7 +133,20 @@ pub fn build_with(
     w.damping = plan.damping;
     let glass = glass_sheets(plan, &mut w, &cracks, smooth);
     let n_glass = w.particles.len();
-    let porosity = pack_pvb(plan, &mut w, &glass.obstacles, smooth, packings, cancelled)?;
+    // paired packing (module header); validation admits it with the bumpy interface only
+    let map = match plan.packing_interlayer_mm {
+        Some(t_ref) if !smooth => ThicknessMap::new(t_ref, plan.interlayer_mm),
+        _ => None,
+    };
+    let (porosity, reference) = pack_pvb(
+        plan,
+        &mut w,
+        &glass.obstacles,
+        smooth,
+        map,
+        packings,
+        cancelled,
+    )?;
     if cancelled() {
         return Err(EngineError::Cancelled);
     }
@@ -137,7 +160,7 @@ pub fn build_with(
         }
         coord
     } else {
-        bond_everything(plan, &mut w, &glass, n_glass)
+        bond_everything(plan, &mut w, &glass, n_glass, reference.as_ref())
     };
     let n_pvb_end = n_glass + pvb_count(&w, n_glass);
     let n_pvb = n_pvb_end - n_glass;
@@ -340,21 +363,40 @@ pub fn glass_disk_count(plan: &Plan, cracks: &[Vec<f64>; 2], face: GlassFace) ->
     total
 }
 
+/// The reference geometry of a mapped laminate (module header): every particle's position and
+/// radius at t_ref (glass first, then PVB, in world order), and the map.
+struct Reference {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    r: Vec<f64>,
+    map: ThicknessMap,
+}
+
 /// Pack the PVB between the two flat faces (smooth) or between the interface rows (bumpy: the
-/// glass disks are fixed obstacles) and add the disks; returns the achieved porosity. The
-/// packing depends only on the domain, its obstacles, the radii, the porosity and the seed, all
-/// in the key of `packings` (`packing/cache.rs`).
+/// glass disks are fixed obstacles) and add the disks; returns the achieved porosity and, with a
+/// thickness `map`, the reference geometry. The packing depends only on the domain, its
+/// obstacles, the radii, the porosity and the seed, all in the key of `packings`
+/// (`packing/cache.rs`); with a map it is the packing of t_ref (the top row moved up to it), so
+/// every mapped thickness shares it.
 fn pack_pvb(
     plan: &Plan,
     w: &mut World,
     obstacles: &[(f64, f64, f64)],
     smooth: bool,
+    map: Option<ThicknessMap>,
     packings: &PackingCache,
     cancelled: &dyn Fn() -> bool,
-) -> Result<f64, EngineError> {
-    let (len, ti, t) = (plan.length_mm, plan.interlayer_mm, plan.width_mm);
+) -> Result<(f64, Option<Reference>), EngineError> {
+    let (len, t) = (plan.length_mm, plan.width_mm);
+    let ti = map.map_or(plan.interlayer_mm, |m| m.t_ref);
+    // the top sheet's glass is laid out at the plan's t: at t_ref it sits (t_ref - t) higher
+    let lift = map.map_or(0.0, |m| m.t_ref - m.t);
+    let lifted: Vec<(f64, f64, f64)> = obstacles
+        .iter()
+        .map(|&(x, y, r)| (x, if y > 0.0 { y + lift } else { y }, r))
+        .collect();
     // smooth: the space is the band [0, t_i] itself (the packing's walls bound disk extents)
-    let obstacles = if smooth { &[][..] } else { obstacles };
+    let obstacles = if smooth { &[][..] } else { &lifted[..] };
     let rmax_g = obstacles.iter().map(|o| o.2).fold(0.0, f64::max);
     // the PVB fills the space between the bumpy glass surfaces: the band between the interface
     // rows' centres minus the glass inside it (so the porosity is the true void fraction)
@@ -381,32 +423,83 @@ fn pack_pvb(
             cancelled,
         )
         .ok_or(EngineError::Cancelled)?;
+    let Some(map) = map else {
+        for k in 0..pk.x.len() {
+            let (m, i) = materials::disk_mass(pk.r[k], plan.pvb.density_kg_m3, plan.mass_scale, t);
+            w.particles.push(
+                pk.x[k],
+                pk.y[k],
+                pk.r[k],
+                m,
+                i,
+                Material::Pvb,
+                Kinematics::Dynamic,
+                NO_SHEET,
+            );
+        }
+        return Ok((pk.porosity, None));
+    };
+    // the reference geometry: glass as laid out, the top sheet lifted to t_ref; the PVB packed
+    let n_glass = w.particles.len();
+    let mut reference = Reference {
+        x: w.particles.x.clone(),
+        y: w.particles.y[..n_glass]
+            .iter()
+            .zip(&w.particles.sheet[..n_glass])
+            .map(|(&y, &sh)| if sh == 1 { y + lift } else { y })
+            .collect(),
+        r: w.particles.radius.clone(),
+        map,
+    };
+    let (s, sr) = (map.stretch(), map.radius_factor());
+    let mut solid = 0.0;
     for k in 0..pk.x.len() {
-        let (m, i) = materials::disk_mass(pk.r[k], plan.pvb.density_kg_m3, plan.mass_scale, t);
+        let (m0, _) = materials::disk_mass(pk.r[k], plan.pvb.density_kg_m3, plan.mass_scale, t);
+        let (r, m) = (pk.r[k] * sr, m0 * s);
+        solid += std::f64::consts::PI * r * r;
         w.particles.push(
             pk.x[k],
-            pk.y[k],
-            pk.r[k],
+            map.y(pk.y[k]),
+            r,
             m,
-            i,
+            0.5 * m * r * r,
             Material::Pvb,
             Kinematics::Dynamic,
             NO_SHEET,
         );
+        reference.x.push(pk.x[k]);
+        reference.y.push(pk.y[k]);
+        reference.r.push(pk.r[k]);
     }
-    Ok(pk.porosity)
+    // the void fraction of the mapped band (the glass in it is not mapped)
+    let band = len * (y1 - y0 - lift) - glass_in_band;
+    Ok((1.0 - solid / band.max(f64::MIN_POSITIVE), Some(reference)))
 }
 
 /// All bonds: the glass lattice (bonded model), then every close pair with PVB: PVB-PVB soft
 /// bonds and glass-PVB adhesion by the plan's `adhesion`, each PVB disk to one fragment only
 /// (module header). Returns the PVB-PVB bond ends (twice the soft-bond count), for the
 /// coordination number.
-fn bond_everything(plan: &Plan, w: &mut World, glass: &Glass, n_glass: usize) -> usize {
+///
+/// With a `reference` geometry (paired packing, module header) the bonded pairs and the closest
+/// glass disks are those of the reference; each bond is at rest at the mapped distance, a PVB-PVB
+/// bond on its mapped radii with the section times the map's stiffness factor, a glass-PVB bond
+/// on its reference section.
+fn bond_everything(
+    plan: &Plan,
+    w: &mut World,
+    glass: &Glass,
+    n_glass: usize,
+    reference: Option<&Reference>,
+) -> usize {
     let t = plan.width_mm;
     let rigid = plan.glass_model == GlassModel::Rigid;
     debug_assert_eq!(glass.fragment_of.len(), n_glass);
     lattice_bonds(plan, w, glass);
-    let pairs = close_pairs(w, n_glass);
+    let pairs = match reference {
+        Some(g) => close_pairs_of(&g.x, &g.y, &g.r, n_glass),
+        None => close_pairs(w, n_glass),
+    };
     let nearest_glass = nearest_glass(w, &pairs);
     if plan.adhesion == Adhesion::SharedNodes && rigid {
         share_nodes(w, &nearest_glass);
@@ -421,7 +514,11 @@ fn bond_everything(plan: &Plan, w: &mut World, glass: &Glass, n_glass: usize) ->
         }
         match (p.material[i], p.material[j]) {
             (Material::Pvb, Material::Pvb) => {
-                let (c, e) = materials::soft_bond(plan, i as u32, j as u32, ri, rj, d, t);
+                let phi = reference.map_or(1.0, |g| {
+                    let l = (g.x[j] - g.x[i], g.y[j] - g.y[i]);
+                    g.map.bond_factor(g.y[i], l)
+                });
+                let (c, e) = materials::soft_bond(plan, i as u32, j as u32, ri, rj, d, t * phi);
                 w.bonds.push(Law::Soft, BondClass::PvbPvb, c, e);
                 coord += 2;
             }
@@ -431,6 +528,8 @@ fn bond_everything(plan: &Plan, w: &mut World, glass: &Glass, n_glass: usize) ->
                 } else {
                     (j, i)
                 };
+                // the reference section: the interface is not mapped along x
+                let (ri, rj) = reference.map_or((ri, rj), |g| (g.r[i], g.r[j]));
                 let (c, e) = match plan.adhesion {
                     Adhesion::Calibrated => {
                         // only to the fragment of the closest glass disk: no crack bridges
@@ -549,16 +648,21 @@ fn share_nodes(w: &mut World, nearest_glass: &[(f64, usize)]) {
 /// Pairs (i < j, at least one PVB, indices >= `first_pvb` are PVB) closer than the bond gap.
 pub fn close_pairs(w: &World, first_pvb: usize) -> Vec<(usize, usize, f64)> {
     let p = &w.particles;
-    let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
+    close_pairs_of(&p.x, &p.y, &p.radius, first_pvb)
+}
+
+/// `close_pairs` of disks at (`x`, `y`) with radii `r`.
+fn close_pairs_of(x: &[f64], y: &[f64], r: &[f64], first_pvb: usize) -> Vec<(usize, usize, f64)> {
+    let rmax = r.iter().cloned().fold(0.0, f64::max);
     let mut g = Grid::default();
-    g.build(&p.x, &p.y, 2.0 * rmax * (1.0 + BOND_GAP));
+    g.build(x, y, 2.0 * rmax * (1.0 + BOND_GAP));
     let mut out = Vec::new();
     g.for_each_pair(|i, j| {
         if i < first_pvb && j < first_pvb {
             return;
         }
-        let (ri, rj) = (p.radius[i], p.radius[j]);
-        let d = ((p.x[j] - p.x[i]).powi(2) + (p.y[j] - p.y[i]).powi(2)).sqrt();
+        let (ri, rj) = (r[i], r[j]);
+        let d = ((x[j] - x[i]).powi(2) + (y[j] - y[i]).powi(2)).sqrt();
         let gap = d - ri - rj;
         if gap < BOND_GAP * ri.min(rj) {
             out.push((i, j, gap));
