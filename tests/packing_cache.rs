@@ -401,3 +401,23 @@ fn mapped_mtct_specimens_agree_with_fresh_ones_on_average() {
         );
     }
 }
+
+/// `packing_interlayer_mm` is checked: 0.5-2 x `interlayer_mm`, bumpy interface, laminates only;
+/// a refused spec names the field.
+#[test]
+fn packing_interlayer_is_validated() {
+    let ok = json!({"test": "mtct", "resolution": "coarse", "interlayer_mm": 0.67, "packing_interlayer_mm": 0.76});
+    assert_eq!(parse_spec(&ok).unwrap().packing_interlayer_mm, Some(0.76));
+    let mut far = ok.clone();
+    far["packing_interlayer_mm"] = json!(1.6);
+    let mut smooth = ok.clone();
+    smooth["interface"] = json!({"shape": "smooth"});
+    let ut = json!({"test": "ut", "packing_interlayer_mm": 0.76});
+    for bad in [far, smooth, ut] {
+        let e = parse_spec(&bad).unwrap_err();
+        assert_eq!(e.field, "packing_interlayer_mm", "{bad}: {e:?}");
+    }
+    // absent, the canonical JSON does not carry it (cache keys of existing specs unchanged)
+    let plain = parse_spec(&json!({"test": "mtct"})).unwrap();
+    assert!(!plain.canonical_json().contains("packing_interlayer_mm"));
+}

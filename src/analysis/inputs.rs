@@ -171,6 +171,14 @@ mod tests {
         }
         // the nominal MTCT interlayer is the paper's 0.76 mm
         assert!((nominal(&INPUTS[0], &p0) - 0.76).abs() < 1e-12);
+        // a trial thickness is the nominal packing mapped onto it (paired); other inputs and the
+        // measurement itself pack as before
+        for info in INPUTS {
+            let p = apply(info, &m, 0.9).unwrap().plan(&[], 0).unwrap();
+            let want = (info.name == "interlayer_mm").then_some(0.76);
+            assert_eq!(p.packing_interlayer_mm, want, "{}", info.name);
+        }
+        assert_eq!(p0.packing_interlayer_mm, None);
         // a UT film is not laminated: only the PVB modulus reaches it
         let ut = test_curve("ut", &json!({"test": "ut"}));
         for info in INPUTS {
