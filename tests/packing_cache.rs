@@ -133,7 +133,7 @@ fn mean_se(v: &[f64]) -> (f64, f64) {
 /// agree within 3 combined standard errors or 4 % (E, G) / 0.03 (nu), whichever is larger. The
 /// uncorrected map (phi = 1) must fail that for E: it keeps every bond along x in a smaller area,
 /// so E grows about as 1/s (the membrane stiffness E t would not follow the thickness).
-/// Measured 2026-12-24 (16 + 16 seeds): E within 6 % (uncorrected +40 % at s = 0.8), G within
+/// Measured 2026-12-24 (16 + 16 seeds): E within 7 % (uncorrected +40 % at s = 0.8), G within
 /// 10 %, nu within 0.015 at s = 0.88 and 1.05 but 0.067 too high at s = 0.8 (the lower end of the
 /// diagnosis window): nu is asserted for s >= 0.88 only.
 #[test]

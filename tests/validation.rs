@@ -297,7 +297,11 @@ fn case_confusable(check: &mut impl FnMut(bool, String)) {
 /// are fresh packings of 0.67 mm on their own seeds. Before the paired packings every trial drew
 /// a new packing (measured 2026-12-15: the coarse MTCT force was not monotone in the thickness,
 /// N50 40 at 2 mm: 24.7 N at 0.62 mm, 28.7 at 0.76, 35.9 at 0.90, 31.4 at 1.00), and the case
-/// failed (README, Validation loop, Shortfalls (1)).
+/// failed (README, Validation loop, Shortfalls (1)). With them (measured 2026-12-24 05:21-05:33
+/// UTC, load 15-18) `interlayer_mm` is refined and significant (0.608 mm at the lower bound, 95 %:
+/// 0.608-0.708, p 1.8e-4) but `crack_band_softening` 0.772 fits better (dchi^2 206 against 171):
+/// the fresh coarse packings of 0.67 mm are softer than any mapped thickness in the window, so
+/// the case stays in the ignored `validation_loop_harder_cases`.
 fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
     let truth = json!({"interlayer_mm": 0.67});
     let d = run_on(
@@ -398,7 +402,7 @@ fn case_offset(check: &mut impl FnMut(bool, String)) {
 }
 
 /// The cases that do not pass yet (README, Validation loop: the table and the shortfalls: the
-/// confusable pair is not significant, the wrong input is invisible at coarse resolution). Run
+/// confusable pair is not significant, the wrong input is seen but not named at coarse resolution). Run
 /// with `--ignored`.
 #[test]
 #[ignore = "shortfalls at coarse resolution, see README Validation loop"]
@@ -411,6 +415,7 @@ fn validation_loop_harder_cases() {
         }
     };
     case_confusable(&mut check);
+    case_wrong_input(&mut check);
     case_wrong_input_mtct_only(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
     assert!(fails.is_empty(), "{}", fails.join("\n"));
