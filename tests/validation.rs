@@ -402,8 +402,8 @@ fn case_offset(check: &mut impl FnMut(bool, String)) {
 }
 
 /// The cases that do not pass yet (README, Validation loop: the table and the shortfalls: the
-/// confusable pair is not significant, the wrong input is seen but not named at coarse resolution). Run
-/// with `--ignored`.
+/// confusable pair is not significant, the wrong input is seen but not named at coarse
+/// resolution). Run with `--ignored`.
 #[test]
 #[ignore = "shortfalls at coarse resolution, see README Validation loop"]
 fn validation_loop_harder_cases() {
