@@ -723,3 +723,12 @@ async fn study_ensemble_is_checked_stored_and_used() {
         "{job}"
     );
 }
+
+/// Control A alone (inputs helper: a quick check that the paired interlayer trials keep the
+/// control's verdict): `cargo test --release --test validation -- --ignored one_case_control_a`.
+#[test]
+#[ignore]
+fn one_case_control_a() {
+    let d = run_case("control A", &json!({}), 1001);
+    assert_eq!(d.verdict_kind, VerdictKind::NoEffectNeeded, "{}", d.verdict);
+}
