@@ -732,3 +732,11 @@ fn one_case_control_a() {
     let d = run_case("control A", &json!({}), 1001);
     assert_eq!(d.verdict_kind, VerdictKind::NoEffectNeeded, "{}", d.verdict);
 }
+
+/// Control B alone, as `one_case_control_a`.
+#[test]
+#[ignore]
+fn one_case_control_b() {
+    let d = run_case("control B", &json!({}), 1011);
+    assert_eq!(d.verdict_kind, VerdictKind::NoEffectNeeded, "{}", d.verdict);
+}
