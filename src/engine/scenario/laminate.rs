@@ -442,13 +442,13 @@ fn pack_pvb(
     // the reference geometry: glass as laid out, the top sheet lifted to t_ref; the PVB packed
     let n_glass = w.particles.len();
     let mut reference = Reference {
-        x: w.particles.x.clone(),
+        x: w.particles.x.to_vec(),
         y: w.particles.y[..n_glass]
             .iter()
             .zip(&w.particles.sheet[..n_glass])
             .map(|(&y, &sh)| if sh == 1 { y + lift } else { y })
             .collect(),
-        r: w.particles.radius.clone(),
+        r: w.particles.radius.to_vec(),
         map,
     };
     let (s, sr) = (map.stretch(), map.radius_factor());
