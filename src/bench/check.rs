@@ -22,8 +22,9 @@ pub struct CheckArgs {
     /// Write the measured figure as the new baseline instead of checking.
     #[arg(long)]
     pub record: bool,
-    /// Repeats (the best one counts).
-    #[arg(long, default_value_t = 3)]
+    /// Repeats (the best one counts; 7 because on a shared VM a whole run of 3 can fall into a
+    /// slow spell: best of 3 read 22.7 M once where 42-44 M is usual, 2026-12-24).
+    #[arg(long, default_value_t = 7)]
     pub repeats: usize,
 }
 
