@@ -1868,38 +1868,26 @@ fn null_fit(c: &Cand, ev: &Evaluator, r: &Refine, ctl: &[Control], base: &[Model
             .collect()
     };
     let mu0: Vec<Vec<f64>> = base.iter().map(|s| s.mean.clone()).collect();
-    let dirs: Vec<Vec<f64>> = st
-        .iter()
-        .map(|s| {
-            s.iter()
-                .zip(&mu0)
-                .flat_map(|(s, m0)| {
-                    s.mean
-                        .iter()
-                        .zip(m0)
-                        .map(|(a, b)| a - b)
-                        .collect::<Vec<_>>()
-                })
-                .collect()
-        })
-        .collect();
+    // a trial's response direction: its ensemble means less the baseline's, curve after curve
+    let direction = |s: &[ModelStats]| -> Vec<f64> {
+        s.iter()
+            .zip(&mu0)
+            .flat_map(|(s, m0)| {
+                s.mean
+                    .iter()
+                    .zip(m0)
+                    .map(|(a, b)| a - b)
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let dirs: Vec<Vec<f64>> = st.iter().map(|s| direction(s)).collect();
     // the best trial's direction (the fitted response), for the signed projections
     let best_dir: Option<Vec<f64>> = ev
         .stats(&[c.trial(r.model, &c.current())], r.ms, r.seeds, None)
         .remove(0)
         .ok()
-        .map(|s| {
-            s.iter()
-                .zip(&mu0)
-                .flat_map(|(s, m0)| {
-                    s.mean
-                        .iter()
-                        .zip(m0)
-                        .map(|(a, b)| a - b)
-                        .collect::<Vec<_>>()
-                })
-                .collect()
-        });
+        .map(|s| direction(&s));
     // (g^T W r, sqrt(g^T W g)) on the best trial's direction g
     let cross = |resid: &[f64], w: &[f64]| -> (f64, f64) {
         let Some(g) = &best_dir else {
