@@ -727,11 +727,12 @@ mod tests {
                 _ => keys.push(k.clone()),
             }
         }
-        // `sizes` is derived from `resolution`, `pvb.radius_scale` and `glass.disk_radius_mm`; `crack_positions_mm`
-        // is left out of the serialised plan when not given (cache keys keep their form)
-        let explicit = super::super::parse_spec(
-            &serde_json::json!({"test": "mtct", "crack_positions_mm": [40, 60, 80]}),
-        )
+        // `sizes` is derived from `resolution`, `pvb.radius_scale` and `glass.disk_radius_mm`;
+        // `crack_positions_mm` and `packing_interlayer_mm` are left out of the serialised plan
+        // when not given (cache keys keep their form)
+        let explicit = super::super::parse_spec(&serde_json::json!({
+            "test": "mtct", "crack_positions_mm": [40, 60, 80], "packing_interlayer_mm": 0.76
+        }))
         .unwrap();
         let v = serde_json::to_value(&explicit).unwrap();
         keys.extend(
