@@ -642,6 +642,10 @@ fn estimated_particles_bound_the_built_specimen() {
         serde_json::json!({"test": "tct", "interface": {"shape": "smooth"}}),
         serde_json::json!({"test": "tct"}),
         serde_json::json!({"test": "ut"}),
+        // paired packings (the validation loop's interlayer trials): the disks of 0.76 mm mapped
+        // onto 0.608 mm (s = 0.8, the window's lower end) and 0.80 mm
+        serde_json::json!({"test": "mtct", "interlayer_mm": 0.608, "packing_interlayer_mm": 0.76}),
+        serde_json::json!({"test": "mtct", "interlayer_mm": 0.80, "packing_interlayer_mm": 0.76}),
     ];
     for mut spec in specs {
         spec["resolution"] = serde_json::json!("coarse");
@@ -667,4 +671,23 @@ fn estimated_particles_bound_the_built_specimen() {
             "{spec}: estimate {est:.0} for {real} particles"
         );
     }
+    // a paired packing is the reference packing moved: the same disks, so the same estimate
+    // (the estimate from the trial's own thickness was 0.89 of it at s = 0.8, inside the slack
+    // of the bound above, which therefore does not see it)
+    let built = |spec: serde_json::Value| {
+        let plan = fraglam::input::parse_spec(&spec).unwrap();
+        let s = fraglam::engine::scenario::build(&plan, &|| false).unwrap();
+        (plan.estimated_particles(), s.world.particles.len())
+    };
+    let nominal = built(serde_json::json!({"test": "mtct", "resolution": "coarse"}));
+    let mapped = built(serde_json::json!({"test": "mtct", "resolution": "coarse",
+        "interlayer_mm": 0.608, "packing_interlayer_mm": 0.76}));
+    assert_eq!(
+        mapped.1, nominal.1,
+        "a paired packing keeps the reference's disks"
+    );
+    assert!(
+        (mapped.0 - nominal.0).abs() < 1e-9 * nominal.0,
+        "estimates {mapped:?} vs nominal {nominal:?}"
+    );
 }

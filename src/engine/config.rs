@@ -299,7 +299,8 @@ impl Plan {
     /// particle limit and the service's admission use it):
     /// - PVB: (1 - porosity) A / (pi r_min^2), A the area the packing fills: L w (UT), L t_i
     ///   (smooth wall), or with the bumpy interface the band between the interface rows' disk
-    ///   centres less the glass half-disks in it, L (t_i + (2 - pi / 2) r_g); r_min instead of
+    ///   centres less the glass half-disks in it, L (t_i + (2 - pi / 2) r_g), t_i the packing's
+    ///   own thickness (`packing_interlayer_mm` for a paired packing); r_min instead of
     ///   the mean radius makes it an upper bound (coarse: the real PVB count is 0.75 of it);
     /// - glass disks: as the builder lays them out (`laminate::glass_disk_count`, exact);
     /// - smooth-wall anchors: one per first-layer PVB disk on each of the two faces, at most
@@ -314,8 +315,11 @@ impl Plan {
         let face = default_face(self);
         let band_mm = match face {
             GlassFace::Smooth => self.interlayer_mm,
+            // a paired packing holds the disks of its reference thickness, whatever the map
+            // does to their positions (radii x min(s, 1): none are lost or added)
             GlassFace::Bumpy => {
-                self.interlayer_mm + (2.0 - std::f64::consts::FRAC_PI_2) * self.sizes.glass_r_mm
+                self.packing_interlayer_mm.unwrap_or(self.interlayer_mm)
+                    + (2.0 - std::f64::consts::FRAC_PI_2) * self.sizes.glass_r_mm
             }
         };
         let pvb = fill * self.length_mm * band_mm;
