@@ -91,12 +91,7 @@ pub fn load_inputs(
     let model: ModelDoc = load(store, MODEL, model_id).map_err(|e| e.message)?;
     let ids: Vec<i64> = match (measurements, study_id) {
         (Some(ids), _) => ids.to_vec(),
-        (None, Some(sid)) => {
-            load_study(store, sid)
-                .map_err(|e| e.message)?
-                .doc
-                .measurements
-        }
+        (None, Some(sid)) => load_study(store, sid).map_err(|e| e.message)?.measurements,
         (None, None) => return Err("payload names neither measurements nor a study".into()),
     };
     let ms = ids

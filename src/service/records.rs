@@ -5,6 +5,7 @@
 
 use super::error::ApiError;
 use super::store::Store;
+use crate::analysis::ensemble::{EnsembleOptions, DEFAULT_SEEDS};
 use crate::input::EffectSpec;
 use serde::{Deserialize, Serialize};
 
@@ -31,13 +32,31 @@ pub struct VersionDoc {
     pub comparison_id: i64,
 }
 
-/// A study: measurements and the model versions tried on them, in order.
+/// A study: measurements, the model versions tried on them in order, its diagnoses, and its model
+/// ensemble (packing seeds per prediction, first seed) that its comparisons and diagnoses use.
+/// Studies stored before the ensemble existed read back with the default one (3 seeds from 1).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StudyDoc {
     pub name: String,
     pub measurements: Vec<i64>,
     pub versions: Vec<VersionDoc>,
     pub diagnoses: Vec<i64>,
+    /// Packing seeds per prediction (1..=16); absent: the default.
+    #[serde(default)]
+    pub seeds: Option<usize>,
+    /// First packing seed of the model ensemble; absent: 1.
+    #[serde(default)]
+    pub first_seed: Option<u64>,
+}
+
+impl StudyDoc {
+    /// The study's ensemble (defaults for a study stored without one).
+    pub fn ensemble(&self) -> EnsembleOptions {
+        EnsembleOptions {
+            seeds: self.seeds.unwrap_or(DEFAULT_SEEDS),
+            first_seed: self.first_seed.unwrap_or(1),
+        }
+    }
 }
 
 /// A stored document of `kind` (404 if there is none).
@@ -66,5 +85,28 @@ pub fn update<T: Serialize>(store: &Store, kind: &str, id: i64, doc: &T) -> Resu
         Ok(())
     } else {
         Err(ApiError::not_found(kind, id))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A study body stored before the ensemble fields existed reads back with the default
+    /// ensemble; one with them keeps them through a write and a read.
+    #[test]
+    fn study_ensemble_defaults_and_round_trips() {
+        let old: StudyDoc = serde_json::from_str(
+            r#"{"name": "s", "measurements": [1], "versions": [], "diagnoses": []}"#,
+        )
+        .unwrap();
+        let e = old.ensemble();
+        assert_eq!((e.seeds, e.first_seed), (DEFAULT_SEEDS, 1));
+        let mut s = old;
+        s.seeds = Some(5);
+        s.first_seed = Some(7);
+        let back: StudyDoc = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        let e = back.ensemble();
+        assert_eq!((e.seeds, e.first_seed), (5, 7));
     }
 }

@@ -163,9 +163,9 @@ pub fn queue_comparison(
     let id = state.enqueue(JobKind::Comparison, &payload)?;
     if let Some(sid) = study_id {
         let mut s = load_study(store, sid)?;
-        match s.doc.versions.iter_mut().find(|v| v.model_id == model_id) {
+        match s.versions.iter_mut().find(|v| v.model_id == model_id) {
             Some(v) => v.comparison_id = id,
-            None => s.doc.versions.push(VersionDoc {
+            None => s.versions.push(VersionDoc {
                 model_id,
                 comparison_id: id,
             }),
@@ -194,7 +194,7 @@ pub async fn post_comparison(
                     ApiError::invalid("study_id", format!("no study with id {sid}"))
                 })?;
                 let e = study.ensemble();
-                (study.doc.measurements, Some(sid), e)
+                (study.measurements, Some(sid), e)
             }
             (None, Some(ms)) => (ms, None, EnsembleOptions::default()),
             (None, None) => {
@@ -253,13 +253,7 @@ pub async fn post_diagnosis(
             .validate(&model.effects)
             .map_err(|(field, message)| ApiError::invalid(field, message))?;
         let repeats = diagnosis_repeats(&options, &model);
-        admit(
-            st,
-            &model,
-            &study.doc.measurements,
-            repeats,
-            "this diagnosis",
-        )?;
+        admit(st, &model, &study.measurements, repeats, "this diagnosis")?;
         let payload = DiagnosisPayload {
             study_id: sid,
             model_id,
@@ -268,7 +262,7 @@ pub async fn post_diagnosis(
         let payload =
             serde_json::to_value(payload).map_err(|e| ApiError::internal(e.to_string()))?;
         let id = st.enqueue(JobKind::Diagnosis, &payload)?;
-        study.doc.diagnoses.push(id);
+        study.diagnoses.push(id);
         update_study(st.store(), sid, &study)?;
         Ok(id)
     })

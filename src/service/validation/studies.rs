@@ -15,7 +15,7 @@ use super::super::{blocking, AppState};
 use super::analyses::queue_comparison;
 use super::list_of;
 use super::models::{self, ModelRequest};
-use super::study_record::{check_ensemble, load_study, StudyRecord};
+use super::study_record::{check_ensemble, load_study};
 use crate::analysis::compare::Comparison;
 use crate::analysis::diagnose::{CandidateResult, Diagnosis};
 use crate::analysis::measurement::Measurement;
@@ -100,13 +100,11 @@ pub async fn post(
         check_ids(st.store(), MODEL, &req.models, "models")?;
         check_ensemble(req.seeds, req.first_seed)?;
         let name = req.name.0;
-        let rec = StudyRecord {
-            doc: StudyDoc {
-                name: name.clone(),
-                measurements: ms.clone(),
-                versions: vec![],
-                diagnoses: vec![],
-            },
+        let rec = StudyDoc {
+            name: name.clone(),
+            measurements: ms.clone(),
+            versions: vec![],
+            diagnoses: vec![],
             seeds: req.seeds,
             first_seed: req.first_seed,
         };
@@ -244,12 +242,11 @@ pub async fn post_version(
         let cid = queue_comparison(
             st,
             model_id,
-            &study.doc.measurements,
+            &study.measurements,
             Some(sid),
             &study.ensemble(),
         )?;
         let version = load_study(store, sid)?
-            .doc
             .versions
             .iter()
             .position(|v| v.model_id == model_id)
@@ -353,9 +350,8 @@ fn diagnosis_json(d: i64, j: &JobRecord) -> StudyDiagnosis {
 }
 
 fn study_json(store: &Store, sid: i64) -> Result<Study, ApiError> {
-    let rec = load_study(store, sid)?;
-    let ens = rec.ensemble();
-    let s = rec.doc;
+    let s = load_study(store, sid)?;
+    let ens = s.ensemble();
     let mut measurements = vec![];
     for &mid in &s.measurements {
         let m: Measurement = load(store, MEASUREMENT, mid)?;
