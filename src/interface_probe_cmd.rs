@@ -50,6 +50,12 @@ pub struct InterfaceProbeArgs {
     /// (`interface_probe::debond_account`).
     #[arg(long)]
     account: bool,
+    /// The steady-front fracture probe: single-face lap shear, the TCT specimen of `--spec` with
+    /// the top glass sheet taken away (`interface_probe::lap_shear_account`), on each interface
+    /// and seed, with the accounts of `--account` and their mean and spread over the seeds
+    /// (docs/fidelity.md, section 10).
+    #[arg(long)]
+    lap_shear: bool,
 }
 
 /// `--account`: the debond accounts of `base` on each interface and seed.
@@ -69,14 +75,50 @@ fn accounts(
             }
             spec["interface"]["shape"] = json!(name);
             let plan = fraglam::input::parse_spec(&spec).map_err(|e| e.to_string())?;
-            let acc =
-                interface_probe::debond_account(&plan, a.curves).map_err(|e| e.to_string())?;
-            per_seed.push(json!(acc));
+            let acc = if a.lap_shear {
+                interface_probe::lap_shear_account(&plan, a.curves)
+            } else {
+                interface_probe::debond_account(&plan, a.curves)
+            }
+            .map_err(|e| e.to_string())?;
+            per_seed.push(acc);
         }
-        out.insert(name.to_string(), json!(per_seed));
+        out.insert(
+            name.to_string(),
+            json!({"summary": account_summary(&per_seed), "per_seed": per_seed}),
+        );
     }
     out.insert("spec".into(), base.clone());
     Ok(serde_json::Value::Object(out))
+}
+
+/// Mean and sample sd over the seeds of the accounts' headline figures (per debonded area).
+fn account_summary(acc: &[interface_probe::DebondAccount]) -> serde_json::Value {
+    use interface_probe::DebondAccount as D;
+    let f = |g: &dyn Fn(&D) -> f64| Spread::of(&acc.iter().map(g).collect::<Vec<_>>());
+    let damping = |d: &D| d.damping_n_mm.iter().sum::<f64>() / d.debonded_area_mm2.max(1e-300);
+    let broken = |d: &D| (d.broken_tension + d.broken_shear).max(1) as f64;
+    json!({
+        "steady_force_n": f(&|d| d.steady_force_n),
+        "force_first_half_n": f(&|d| d.force_halves_n[0]),
+        "force_second_half_n": f(&|d| d.force_halves_n[1]),
+        "work_of_separation_n_mm": f(&|d| d.per_area_n_mm[5]),
+        "separation_first_half_n_mm": f(&|d| d.separation_halves_n_mm[0]),
+        "separation_second_half_n_mm": f(&|d| d.separation_halves_n_mm[1]),
+        "bond_energy_n_mm": f(&|d| d.per_area_n_mm[0] + d.per_area_n_mm[1]),
+        "friction_n_mm": f(&|d| d.per_area_n_mm[2] + d.per_area_n_mm[3]),
+        "damping_n_mm": f(&damping),
+        "debonded_mm": f(&|d| d.debonded_length_mm[1] - d.debonded_length_mm[0]),
+        "broken_shear_share": f(&|d| d.broken_shear as f64 / broken(d)),
+        "face_phase_deg_tension": f(&|d| d.mixity_tension.face_phase_deg[0]),
+        "face_phase_deg_shear": f(&|d| d.mixity_shear.face_phase_deg[0]),
+        "face_phase_deg_all": f(&|d| {
+            let (t, s) = (&d.mixity_tension, &d.mixity_shear);
+            let n = (t.count + s.count).max(1) as f64;
+            let m = |x: f64| if x.is_finite() { x } else { 0.0 };
+            (m(t.face_phase_deg[0]) * t.count as f64 + m(s.face_phase_deg[0]) * s.count as f64) / n
+        }),
+    })
 }
 
 fn summary(rs: &[Response]) -> serde_json::Value {
@@ -116,7 +158,7 @@ pub fn main(a: InterfaceProbeArgs) -> Result<(), String> {
         Some("smooth") => vec![("smooth", GlassFace::Smooth)],
         Some(o) => return Err(format!("--only must be bumpy or smooth, got {o}")),
     };
-    if a.account {
+    if a.account || a.lap_shear {
         let out = accounts(&a, &base, &faces)?;
         println!(
             "{}",

@@ -656,3 +656,86 @@ fn interface_probe_does_not_see_the_wall_cohesion() {
         );
     }
 }
+
+/// The steady-front fracture probe (single-face lap shear, `interface_probe::lap_shear_account`,
+/// docs/fidelity.md section 10): the TCT specimen without its top sheet. Checks: every interface
+/// bond that breaks is on the bottom face; the energy balance closes on the one face
+/// (W - dSE - dKE - bonds - friction = the reconstructed local damping within 3 %); the front
+/// moves; and the stretched strip stores energy (0 < G = (W - dSE) / A < W / A). Coarse, 10 mm,
+/// seed 1, both interfaces; a few s.
+#[test]
+fn lap_shear_probe_debonds_one_face_and_closes_its_energy_balance() {
+    use fraglam::engine::scenario::interface_probe::lap_shear_account;
+    for shape in ["bumpy", "smooth"] {
+        let spec = json!({"test": "tct", "resolution": "coarse", "displacement_mm": 10,
+            "snapshots": 0, "interface": {"shape": shape}});
+        let plan = parse_spec(&spec).expect("valid spec");
+        let a = lap_shear_account(&plan, true).expect("lap shear runs");
+        assert!(
+            a.broken_tension + a.broken_shear > 10,
+            "{shape}: the front moves"
+        );
+        assert!(
+            a.at_break.iter().all(|b| b.sheet == 0),
+            "{shape}: only the bottom face debonds"
+        );
+        let damping: f64 = a.damping_n_mm.iter().sum();
+        assert!(
+            (a.rest_n_mm - damping).abs() < 0.03 * a.rest_n_mm.abs(),
+            "{shape}: rest {} vs damping {damping} N mm",
+            a.rest_n_mm
+        );
+        let g = a.per_area_n_mm[5];
+        let grip = a.external_work_n_mm / a.debonded_area_mm2;
+        assert!(
+            g > 0.0 && grip > g,
+            "{shape}: grip work {grip} vs separation {g} N/mm"
+        );
+    }
+}
+
+/// Closed form of the lap shear's set-up (`interface_probe::lift_top_sheet`): on the smooth
+/// wall the bond areas of a face are its tributary lengths x b, so the top sheet's removed
+/// adhesion is exactly L b and the bottom face keeps exactly L b; the top fragments (and only
+/// they) are lifted by `LIFT_MM`, the PVB does not move. Coarse TCT specimen; instant.
+#[test]
+fn lap_shear_removes_exactly_the_top_face() {
+    use fraglam::engine::bond::{carries_load, REMOVED};
+    use fraglam::engine::scenario::interface_probe::{lift_top_sheet, LIFT_MM};
+    use fraglam::engine::world::{BondClass, Material};
+    let spec = json!({"test": "tct", "resolution": "coarse", "snapshots": 0,
+        "interface": {"shape": "smooth"}});
+    let plan = parse_spec(&spec).expect("valid spec");
+    let mut w = fraglam::engine::scenario::build(&plan, &|| false)
+        .expect("builds")
+        .world;
+    let (y0, tops): (Vec<f64>, Vec<f64>) = (
+        w.particles.y.to_vec(),
+        w.bodies.iter().map(|b| b.y).collect(),
+    );
+    let n = lift_top_sheet(&mut w, LIFT_MM);
+    let (mut removed, mut kept, mut n_removed) = (0.0, 0.0, 0);
+    for b in 0..w.bonds.len() {
+        if w.bonds.class[b] != BondClass::GlassPvb {
+            continue;
+        }
+        if w.bonds.state[b] == REMOVED {
+            removed += w.bonds.ext[b].area;
+            n_removed += 1;
+        } else if carries_load(w.bonds.state[b]) {
+            kept += w.bonds.ext[b].area;
+        }
+    }
+    let lb = plan.length_mm * plan.width_mm;
+    assert_eq!(n, n_removed);
+    assert!((removed / lb - 1.0).abs() < 1e-9, "removed {removed} mm^2");
+    assert!((kept / lb - 1.0).abs() < 1e-9, "kept {kept} mm^2");
+    for (b, y) in w.bodies.iter().zip(&tops) {
+        let dy = if b.sheet == 1 { LIFT_MM } else { 0.0 };
+        assert!((b.y - y - dy).abs() < 1e-9);
+    }
+    let p = &w.particles;
+    for k in (0..p.len()).filter(|&k| p.material[k] == Material::Pvb) {
+        assert_eq!(p.y[k], y0[k], "PVB disk {k} moved");
+    }
+}

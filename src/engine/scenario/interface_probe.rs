@@ -654,6 +654,11 @@ impl Mixity {
 pub struct DebondAccount {
     /// Mean grip force over the window, N (every step).
     pub steady_force_n: f64,
+    /// Mean grip force over the first and the second half of the window, N (steadiness).
+    pub force_halves_n: [f64; 2],
+    /// Work of separation (W - dSE) / A over the first and the second half of the window, N/mm:
+    /// equal for a steady front.
+    pub separation_halves_n_mm: [f64; 2],
     /// Grip travel of the window, mm.
     pub window_mm: [f64; 2],
     /// Debonded nominal area in the window, mm^2: the debonded-length account
@@ -697,10 +702,62 @@ pub struct DebondAccount {
 /// settled, stable time step, steady start) and keep the interface accounts of `DebondAccount`
 /// over the second half of the travel.
 pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, EngineError> {
-    use crate::engine::effects::{self, Setup};
-    use crate::engine::observe::accounting::{adhesion_particles, debonded_length};
+    let sp = super::build(plan, &|| false)?;
+    account_of(plan, sp.world, keep_bonds)
+}
+
+/// Height (mm) by which `lap_shear_account` lifts the top sheet off the specimen: far beyond
+/// any contact range (disk radii are below 1 mm), small enough not to stretch the contact grid.
+pub const LIFT_MM: f64 = 20.0;
+
+/// Single-face lap shear (docs/fidelity.md, section 10): the TCT specimen of `plan` (length,
+/// crack at `crack_x_mm`, interlayer t_i, glass, packing and interface as the plan says) with
+/// the top glass sheet taken away: its glass-PVB bonds are removed before loading and its two
+/// fragments are lifted `LIFT_MM` clear of the PVB, so the PVB strip is bonded to the bottom
+/// sheet only and its top surface is free. The right bottom fragment is pulled as in the TCT;
+/// the strip debonds from the one face in two fronts that run away from the crack. A steady
+/// front releases, per unit debonded area (far-field energy balance of a linear strip of
+/// section b t_i and modulus E, rigid glass):
+///
+///   G = F^2 / (2 E t_i b^2)        (TCT, two faces: G = F^2 / (4 E t_i b^2))
+///
+/// and the account measures it without the formula, as (W - dSE) / A over the second half of
+/// the travel (`DebondAccount::per_area_n_mm[5]`). A different geometry from the TCT (one face
+/// instead of two, a free strip surface, the load line on the face: the strip's tension is
+/// brought to the face by a peel couple at each front), so a constant homogenised on it is a
+/// calibration, not a fit to the TCT.
+pub fn lap_shear_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, EngineError> {
     let sp = super::build(plan, &|| false)?;
     let mut w = sp.world;
+    lift_top_sheet(&mut w, LIFT_MM);
+    account_of(plan, w, keep_bonds)
+}
+
+/// Remove the top sheet's glass-PVB bonds (state `REMOVED`) and lift its fragments (rigid
+/// bodies, members with them) by `dy` mm; rigid glass only (every top-sheet glass particle is a
+/// member of a body). Returns the number of bonds removed.
+pub fn lift_top_sheet(w: &mut World, dy: f64) -> usize {
+    let mut n = 0;
+    for (b, s) in interface_bonds(w) {
+        if s == 1 && bond::carries_load(w.bonds.state[b]) {
+            w.remove_bond(b);
+            n += 1;
+        }
+    }
+    for body in w.bodies.iter_mut().filter(|b| b.sheet == 1) {
+        body.y += dy;
+        for &k in &body.members {
+            w.particles.y[k as usize] += dy;
+        }
+    }
+    w.rebuild_neighbours();
+    n
+}
+
+/// The accounts of `debond_account` on a built world `w` of `plan`.
+fn account_of(plan: &Plan, mut w: World, keep_bonds: bool) -> Result<DebondAccount, EngineError> {
+    use crate::engine::effects::{self, Setup};
+    use crate::engine::observe::accounting::{adhesion_particles, debonded_length};
     let mut fx = effects::build_effects(&plan.effects);
     let mut ctx = Setup::new(&mut w, plan, plan.speed_mm_s / plan.gauge_length_mm());
     for e in fx.iter_mut() {
@@ -723,14 +780,23 @@ pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, En
         let p = &w.particles;
         let mut f = vec![false; p.len()];
         for (b, c) in w.bonds.core.iter().enumerate() {
-            if w.bonds.class[b] == BondClass::GlassPvb {
+            // bonds removed before loading (the lap shear's top sheet) bond nothing
+            if w.bonds.class[b] == BondClass::GlassPvb && w.bonds.state[b] != bond::REMOVED {
                 f[c.i as usize] |= p.material[c.i as usize] == Material::Pvb;
                 f[c.j as usize] |= p.material[c.j as usize] == Material::Pvb;
             }
         }
         f
     };
-    let glass = adhesion_particles(&w);
+    let glass: Vec<usize> = adhesion_particles(&w)
+        .into_iter()
+        .filter(|&k| {
+            w.bonds_of(k).iter().any(|&(_, b)| {
+                w.bonds.class[b as usize] == BondClass::GlassPvb
+                    && w.bonds.state[b as usize] != bond::REMOVED
+            })
+        })
+        .collect();
     let mut ledger = Ledger::new(&w);
     let pvb_broken = |w: &World| {
         (0..w.bonds.len())
@@ -745,6 +811,8 @@ pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, En
     let (mut se0, mut ke0, mut deb0, mut pvb0) = (0.0, 0.0, 0.0, 0);
     let (mut work, mut f_sum, mut n_f) = (0.0, 0.0, 0u64);
     let (mut fr_gp, mut fr_pp) = (0.0, 0.0);
+    // the window's midpoint (3/4 of the travel): work, SE, debonded length, force sums there
+    let mut mid: Option<(f64, f64, f64, f64, u64)> = None;
     let mut f_last = w.grips.pulled_force;
     let steps_max = (plan.displacement_mm / plan.speed_mm_s / dt).ceil() as u64 + 1;
     let mut s = 0u64;
@@ -831,6 +899,15 @@ pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, En
             let (a, b) = contact_shear_work(&w);
             fr_gp += a;
             fr_pp += b;
+            if mid.is_none() && w.grips.displacement >= 1.5 * half {
+                mid = Some((
+                    work,
+                    w.strain_energy(),
+                    debonded_length(&w, &glass),
+                    f_sum,
+                    n_f,
+                ));
+            }
         }
         f_last = f;
     }
@@ -848,7 +925,24 @@ pub fn debond_account(plan: &Plan, keep_bonds: bool) -> Result<DebondAccount, En
     let dke = w.kinetic_energy() - ke0;
     let rest = work - dse - dke - rel_t - rel_s - fr_gp - fr_pp;
     let a = debonded.max(1e-300);
+    // (W - dSE) / A and the mean force in each half of the window: a steady front gives the same
+    let deb_end = debonded_length(&w, &glass);
+    let (halves, force_halves) = match mid {
+        Some((wm, sem, dm, fm, nm)) => (
+            [
+                (wm - (sem - se0)) / ((dm - deb0) * bt).max(1e-300),
+                (work - wm - (w.strain_energy() - sem)) / ((deb_end - dm) * bt).max(1e-300),
+            ],
+            [
+                fm / nm.max(1) as f64,
+                (f_sum - fm) / (n_f - nm).max(1) as f64,
+            ],
+        ),
+        None => ([f64::NAN; 2], [f64::NAN; 2]),
+    };
     Ok(DebondAccount {
+        separation_halves_n_mm: halves,
+        force_halves_n: force_halves,
         steady_force_n: f_sum / n_f.max(1) as f64,
         window_mm: [half, w.grips.displacement],
         debonded_area_mm2: debonded,
