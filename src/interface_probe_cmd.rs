@@ -3,7 +3,9 @@
 //! `engine::scenario::interface_probe` (mode I pull and mode II shear of a short laminate,
 //! several packing seeds), as JSON: stiffness, peak traction, energy to separation per mode and
 //! interface (mean and sample sd over seeds, and per seed), and the bumpy / smooth ratios that
-//! homogenise the bumpy interface onto the smooth wall (`glass_wall::HOMOGENISED`).
+//! homogenise the bumpy interface onto the smooth wall (`glass_wall::HOMOGENISED`). With
+//! `--account` the interface accounts of a laminate run, with `--lap-shear` those of the
+//! single-face lap shear (the steady-front fracture probe), per seed and summarised.
 
 use clap::Args;
 use fraglam::engine::scenario::elastic_probe::Spread;

@@ -52,6 +52,12 @@
 //! force is F (1 -+ alpha) by the sign of F (v - v_ref), so F and the damping force alpha |F|
 //! follow); the balance W - dSE - dKE - bonds - friction = damping closes within 3 %
 //! (docs/fidelity.md, section 9).
+//!
+//! `lap_shear_account` is the steady-front fracture probe (single-face lap shear): the same
+//! accounts on the TCT specimen without its top sheet, so that the PVB strip debonds from one
+//! face in two fronts; its work of separation G = (W - dSE) / A per debonded area is the
+//! quantity a smooth wall can be homogenised on (far-field balance of a linear strip:
+//! G = F^2 / (2 E t_i b^2); docs/fidelity.md, section 10).
 
 use super::laminate::{self, GlassFace};
 use crate::engine::bond;
