@@ -56,16 +56,22 @@ impl World {
     /// members' arrays are cleared.
     fn gather_body_forces(&mut self, grips: &mut GripSums) {
         let p = &mut self.particles;
+        // every array cut to n once: one index check per member instead of one per access,
+        // and no `Column` deref (its own check) inside the loop
+        let n = p.len();
+        let (px, py) = (&p.x[..n], &p.y[..n]);
+        let (pfx, pfy, ptq) = (&mut p.fx[..n], &mut p.fy[..n], &mut p.torque[..n]);
         for b in self.bodies.iter_mut() {
             let (mut fx, mut fy, mut tq) = (0.0, 0.0, 0.0);
             for &k in &b.members {
                 let k = k as usize;
-                fx += p.fx[k];
-                fy += p.fy[k];
-                tq += (p.x[k] - b.x) * p.fy[k] - (p.y[k] - b.y) * p.fx[k] + p.torque[k];
-                p.fx[k] = 0.0;
-                p.fy[k] = 0.0;
-                p.torque[k] = 0.0;
+                let (fxk, fyk) = (pfx[k], pfy[k]);
+                fx += fxk;
+                fy += fyk;
+                tq += (px[k] - b.x) * fyk - (py[k] - b.y) * fxk + ptq[k];
+                pfx[k] = 0.0;
+                pfy[k] = 0.0;
+                ptq[k] = 0.0;
             }
             b.fx = fx;
             b.fy = fy;
@@ -105,6 +111,12 @@ impl World {
         let half_skin2 = 0.25 * self.skin * self.skin;
         let tau = self.time + dt - self.t_ref;
         let mut moved = false;
+        // every array cut to n once (as `gather_body_forces`): one index check per member
+        let p = &mut self.particles;
+        let n = p.len();
+        let (px, py, pth) = (&mut p.x[..n], &mut p.y[..n], &mut p.angle[..n]);
+        let (pvx, pvy, pw) = (&mut p.vx[..n], &mut p.vy[..n], &mut p.omega[..n]);
+        let (x_ref, y_ref, drift) = (&self.x_ref[..n], &self.y_ref[..n], &self.drift_vx[..n]);
         for b in self.bodies.iter_mut() {
             match b.kind {
                 Kinematics::Dynamic => advance_body(b, dt, alpha),
@@ -116,22 +128,20 @@ impl World {
                 }
                 _ => continue,
             }
-            let p = &mut self.particles;
             let (c, s) = (b.angle.cos(), b.angle.sin());
-            for (m, &k) in b.members.iter().enumerate() {
+            assert_eq!(b.members.len(), b.local.len(), "one offset per member");
+            for (&k, &[lx, ly]) in b.members.iter().zip(&b.local) {
                 let k = k as usize;
-                let [lx, ly] = b.local[m];
                 let (ox, oy) = (c * lx - s * ly, s * lx + c * ly);
-                p.x[k] = b.x + ox;
-                p.y[k] = b.y + oy;
-                p.vx[k] = b.vx - b.omega * oy;
-                p.vy[k] = b.vy + b.omega * ox;
-                p.angle[k] = b.angle;
-                p.omega[k] = b.omega;
-                let (ux, uy) = (
-                    p.x[k] - self.x_ref[k] - self.drift_vx[k] * tau,
-                    p.y[k] - self.y_ref[k],
-                );
+                // the stored values themselves, so the stray test reads no array back
+                let (x, y) = (b.x + ox, b.y + oy);
+                px[k] = x;
+                py[k] = y;
+                pvx[k] = b.vx - b.omega * oy;
+                pvy[k] = b.vy + b.omega * ox;
+                pth[k] = b.angle;
+                pw[k] = b.omega;
+                let (ux, uy) = (x - x_ref[k] - drift[k] * tau, y - y_ref[k]);
                 moved |= ux * ux + uy * uy > half_skin2;
             }
         }
