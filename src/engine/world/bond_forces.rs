@@ -11,7 +11,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::bond_simd;
-use super::kinematics::{centres, pair_forces, pair_kin_at, Centre, RunAcc, Split, BLOCK};
+use super::kinematics::{centres, pair_kin_at, Centre, RunAcc, Split, BLOCK};
 use super::{Bonds, World};
 use crate::engine::bond::soft_bond::SoftLaw;
 use crate::engine::bond::{self, parallel_bond, soft_bond, spring, BondCore, BondExt, LawOut};
@@ -30,12 +30,12 @@ impl Broken<'_> {
     }
 }
 
-/// One soft bond that carries load, from its centre line `g`: its pair forces
-/// (`kinematics::pair_forces`), or None when it broke (its pair is then in `out`).
+/// One soft bond that carries load, from its centre line `g`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn soft_one(
-    p: &Split,
+    p: &mut Split,
+    acc: &mut RunAcc,
     out: &mut Broken,
     c: &BondCore,
     e: &mut BondExt,
@@ -43,24 +43,24 @@ fn soft_one(
     g: &Centre,
     dt: f64,
     law: &SoftLaw,
-) -> Option<[f64; 4]> {
+) {
     let (i, j) = (c.i as usize, c.j as usize);
     let k = pair_kin_at(p, i, j, g, e.arm_i, dt);
     let o = soft_bond::update(c, e, *st, k.d - c.d0, k.dus, k.theta, law);
     *st = o.state;
     if bond::carries_load(o.state) {
-        Some(pair_forces(&k, o.t, o.fs, o.m))
+        acc.apply(p, i, j, &k, o.t, o.fs, o.m);
     } else {
         out.push(c);
-        None
     }
 }
 
-/// One intact parallel bond, from its centre line `g`: as `soft_one`.
+/// One intact parallel bond, from its centre line `g`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn parallel_one(
-    p: &Split,
+    p: &mut Split,
+    acc: &mut RunAcc,
     out: &mut Broken,
     c: &BondCore,
     e: &mut BondExt,
@@ -68,16 +68,15 @@ fn parallel_one(
     g: &Centre,
     dt: f64,
     mcf: f64,
-) -> Option<[f64; 4]> {
+) {
     let (i, j) = (c.i as usize, c.j as usize);
     let k = pair_kin_at(p, i, j, g, e.arm_i, dt);
     let o: LawOut = parallel_bond::update(c, e, k.d - c.d0, k.dus, k.theta, mcf);
     *st = o.state;
     if o.state == bond::INTACT {
-        Some(pair_forces(&k, o.t, o.fs, o.m))
+        acc.apply(p, i, j, &k, o.t, o.fs, o.m);
     } else {
         out.push(c);
-        None
     }
 }
 
@@ -93,16 +92,13 @@ type Records<'a> = (&'a [BondCore], &'a mut [BondExt], &'a mut [u8]);
 /// divisions overlap), then the scatter in bond order: each lane done by the vector is added,
 /// every other bond that takes part (`active`) is done by the scalar law (`one`). Bond b's law
 /// reads and writes bond b only and the particles' positions and velocities, which no kernel
-/// changes, so the split into two passes and the choice of lanes change no bit. The forces go
-/// into the packed rows `rows` (`bond_simd::ForceRows`) through the register accumulator `acc`.
+/// changes, so the split into two passes and the choice of lanes change no bit.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-#[allow(clippy::too_many_arguments)]
 fn blocks_avx2<A, F, O>(
     p: &mut Split,
-    rows: &mut bond_simd::ForceRows,
-    acc: &mut bond_simd::RowAcc,
+    acc: &mut RunAcc,
     out: &mut Broken,
     (core, ext, state): Records,
     active: A,
@@ -111,7 +107,7 @@ fn blocks_avx2<A, F, O>(
 ) where
     A: Fn(u8) -> bool,
     F: Fn(&[BondCore], &[BondExt], &[u8], &mut bond_simd::Lanes) -> u32,
-    O: FnMut(&Split, &mut Broken, &BondCore, &mut BondExt, &mut u8, &Centre) -> Option<[f64; 4]>,
+    O: FnMut(&mut Split, &mut RunAcc, &mut Broken, &BondCore, &mut BondExt, &mut u8, &Centre),
 {
     let n = core.len().min(ext.len()).min(state.len());
     let (core, ext, state) = (&core[..n], &mut ext[..n], &mut state[..n]);
@@ -134,7 +130,7 @@ fn blocks_avx2<A, F, O>(
                     let c = &cs[k];
                     es[k].fs = l.fs[k];
                     let (i, j) = (c.i as usize, c.j as usize);
-                    acc.add(rows, i, j, &l.fj[k], &l.fi[k]);
+                    acc.add(p, i, j, l.fxj[k], l.fyj[k], l.tqj[k], l.tqi[k]);
                 }
                 continue;
             }
@@ -142,13 +138,10 @@ fn blocks_avx2<A, F, O>(
                 let (i, j) = (c.i as usize, c.j as usize);
                 if l.done & (1 << k) != 0 {
                     e.fs = l.fs[k];
-                    acc.add(rows, i, j, &l.fj[k], &l.fi[k]);
+                    acc.add(p, i, j, l.fxj[k], l.fyj[k], l.tqj[k], l.tqi[k]);
                 } else if active(*st) {
                     let g = Centre::of(p, i, j);
-                    if let Some([fxj, fyj, tqj, tqi]) = one(p, out, c, e, st, &g) {
-                        // the rows of `bond_simd::finish`
-                        acc.add(rows, i, j, &[fxj, fyj, tqj, 0.0], &[-fxj, -fyj, tqi, 0.0]);
-                    }
+                    one(p, acc, out, c, e, st, &g);
                 }
             }
         }
@@ -179,17 +172,12 @@ impl World {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn bond_forces_avx2(&mut self) {
-        let mut broke = 0;
         if !(self.bonds.soft.is_empty() && self.bonds.parallel.is_empty()) {
-            let s = Split::new(&mut self.particles);
-            self.kin.pack(&s);
-            self.frc.load(&s);
-            let mut acc = bond_simd::RowAcc::new();
-            broke +=
-                self.soft_bond_forces_avx2(&mut acc) + self.parallel_bond_forces_avx2(&mut acc);
-            acc.flush(&mut self.frc);
-            self.frc.store(&mut Split::new(&mut self.particles));
+            self.kin.pack(&Split::new(&mut self.particles));
         }
+        let mut acc = RunAcc::EMPTY;
+        let broke = self.soft_bond_forces_avx2(&mut acc) + self.parallel_bond_forces_avx2(&mut acc);
+        acc.flush(&mut Split::new(&mut self.particles));
         let broke = broke + self.spring_forces();
         self.broken_count += broke;
     }
@@ -220,11 +208,7 @@ impl World {
             for (b, g) in (b0..b1).zip(&cen) {
                 if bond::carries_load(state[b]) {
                     let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
-                    if let Some([fxj, fyj, tqj, tqi]) =
-                        soft_one(&p, &mut out, c, e, st, g, dt, &law)
-                    {
-                        acc.add(&mut p, c.i as usize, c.j as usize, fxj, fyj, tqj, tqi);
-                    }
+                    soft_one(&mut p, acc, &mut out, c, e, st, g, dt, &law);
                 }
             }
         }
@@ -234,7 +218,7 @@ impl World {
     /// `soft_bond_forces` four bonds at a time (`bond_simd::soft4` through `blocks_avx2`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn soft_bond_forces_avx2(&mut self, acc: &mut bond_simd::RowAcc) -> u64 {
+    fn soft_bond_forces_avx2(&mut self, acc: &mut RunAcc) -> u64 {
         let Some(law) = self.soft_law else {
             return 0;
         };
@@ -255,13 +239,12 @@ impl World {
         let r = soft.clone();
         blocks_avx2(
             &mut p,
-            &mut self.frc,
             acc,
             &mut out,
             (&core[r.clone()], &mut ext[r.clone()], &mut state[r]),
             bond::carries_load,
             |c, e, st, l| bond_simd::soft4(kin, c, e, st, dt, &law, l),
-            |p, out, c, e, st, g| soft_one(p, out, c, e, st, g, dt, &law),
+            |p, acc, out, c, e, st, g| soft_one(p, acc, out, c, e, st, g, dt, &law),
         );
         out.count
     }
@@ -290,11 +273,7 @@ impl World {
             for (b, g) in (b0..b1).zip(&cen) {
                 if state[b] == bond::INTACT {
                     let (c, e, st) = (&core[b], &mut ext[b], &mut state[b]);
-                    if let Some([fxj, fyj, tqj, tqi]) =
-                        parallel_one(&p, &mut out, c, e, st, g, dt, mcf)
-                    {
-                        acc.add(&mut p, c.i as usize, c.j as usize, fxj, fyj, tqj, tqi);
-                    }
+                    parallel_one(&mut p, acc, &mut out, c, e, st, g, dt, mcf);
                 }
             }
         }
@@ -305,7 +284,7 @@ impl World {
     /// `blocks_avx2`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn parallel_bond_forces_avx2(&mut self, acc: &mut bond_simd::RowAcc) -> u64 {
+    fn parallel_bond_forces_avx2(&mut self, acc: &mut RunAcc) -> u64 {
         let dt = self.dt;
         let mcf = self.parallel_moment_factor;
         let Bonds {
@@ -324,13 +303,12 @@ impl World {
         let r = parallel.clone();
         blocks_avx2(
             &mut p,
-            &mut self.frc,
             acc,
             &mut out,
             (&core[r.clone()], &mut ext[r.clone()], &mut state[r]),
             |st| st == bond::INTACT,
             |c, e, st, l| bond_simd::parallel4(kin, c, e, st, dt, mcf, l),
-            |p, out, c, e, st, g| parallel_one(p, out, c, e, st, g, dt, mcf),
+            |p, acc, out, c, e, st, g| parallel_one(p, acc, out, c, e, st, g, dt, mcf),
         );
         out.count
     }

@@ -17,11 +17,7 @@
 //! is out of range. The scalar kernel then redoes that bond from scratch, so the branchy, rare
 //! paths exist once, and the other lanes of the group keep their vector results (each bond's
 //! law reads and writes its own records only). The forces are scattered by the caller in bond
-//! order, as in the scalar kernel, but into packed per-particle force rows (`ForceRows`: fx, fy,
-//! torque and a zero word in 32 bytes) with one vector add per particle and bond (`RowAcc`),
-//! where `RunAcc::add` does three scalar read-modify-writes into three arrays: the pair forces
-//! leave `finish` already transposed into one row per bond. Why: that scalar scatter was about
-//! 24 of the 36 instructions the driver spent per bond (profile of 2026-12-24).
+//! order (`RunAcc::add`), as in the scalar kernel.
 //!
 //! The bond records are read in place (`BondCore` 4 words, `BondExt` 13 words apart, both
 //! `repr(C)`), two neighbouring fields at a time by 16-byte loads and a transpose. The particles'
@@ -38,15 +34,15 @@ use super::kinematics::Split;
 use crate::engine::bond::soft_bond::SoftLaw;
 use crate::engine::bond::{BondCore, BondExt};
 
-/// The four lanes' results: the forces of the scatter, one `ForceRow` layout per bond, and the
-/// bond's new incremental shear force, valid in the lanes whose bit is set in `done`.
+/// The four lanes' results: the forces of the scatter and the bond's new incremental shear
+/// force, valid in the lanes whose bit is set in `done`.
 #[derive(Default)]
-#[repr(C, align(32))]
 pub(super) struct Lanes {
-    /// Bond l's addition to particle j's force row: (fx_j, fy_j) N, tq_j N mm, 0.
-    pub fj: [[f64; 4]; 4],
-    /// Bond l's addition to particle i's force row: (-fx_j, -fy_j) N, tq_i N mm, 0.
-    pub fi: [[f64; 4]; 4],
+    /// Force on j, N; torque on j and on i, N mm.
+    pub fxj: [f64; 4],
+    pub fyj: [f64; 4],
+    pub tqj: [f64; 4],
+    pub tqi: [f64; 4],
     pub fs: [f64; 4],
     /// Lane l is done when bit l is set; the scalar kernel takes the others.
     pub done: u32,
@@ -346,170 +342,15 @@ fn finish(
     let fyj = _mm256_add_pd(_mm256_mul_pd(nt, g.ny), _mm256_mul_pd(fs, g.nx));
     let tqj = _mm256_sub_pd(_mm256_mul_pd(neg(g.lj), fs), m);
     let tqi = _mm256_add_pd(_mm256_mul_pd(neg(g.li), fs), m);
-    // one row per bond (a transpose), so the scatter adds each particle's three words in one
-    // vector; -fx_j is an exact negation, and a + (-b) is a - b in IEEE arithmetic
-    let fj = rows3(fxj, fyj, tqj);
-    let fi = rows3(neg(fxj), neg(fyj), tqi);
     // SAFETY: each store writes the 4 f64 of one `[f64; 4]`
     unsafe {
-        for l in 0..4 {
-            _mm256_storeu_pd(out.fj[l].as_mut_ptr(), fj[l]);
-            _mm256_storeu_pd(out.fi[l].as_mut_ptr(), fi[l]);
-        }
+        _mm256_storeu_pd(out.fxj.as_mut_ptr(), fxj);
+        _mm256_storeu_pd(out.fyj.as_mut_ptr(), fyj);
+        _mm256_storeu_pd(out.tqj.as_mut_ptr(), tqj);
+        _mm256_storeu_pd(out.tqi.as_mut_ptr(), tqi);
         _mm256_storeu_pd(out.fs.as_mut_ptr(), fs);
     }
     done
-}
-
-/// Four lanes of three quantities as four rows (a_l, b_l, c_l, 0): a 4 x 4 transpose with a zero
-/// fourth column.
-#[target_feature(enable = "avx2")]
-#[inline]
-fn rows3(a: __m256d, b: __m256d, c: __m256d) -> [__m256d; 4] {
-    let z = _mm256_setzero_pd();
-    let (ab0, ab1) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
-    let (cz0, cz1) = (_mm256_unpacklo_pd(c, z), _mm256_unpackhi_pd(c, z));
-    [
-        _mm256_permute2f128_pd::<0x20>(ab0, cz0),
-        _mm256_permute2f128_pd::<0x20>(ab1, cz1),
-        _mm256_permute2f128_pd::<0x31>(ab0, cz0),
-        _mm256_permute2f128_pd::<0x31>(ab1, cz1),
-    ]
-}
-
-/// One particle's bond force for the AVX2 scatter, 32 bytes: fx, fy (N), torque (N mm), a spare
-/// word that stays 0 (every addition to it is 0 + 0).
-#[derive(Debug, Clone, Copy, Default)]
-#[repr(C, align(32))]
-pub(super) struct ForceRow([f64; 4]);
-
-/// The force rows of every particle (`ForceRow`), the target of the AVX2 bond kernels' scatter:
-/// one 32-byte load, add and store per particle and bond instead of three scalar ones into
-/// three arrays. `load` copies the force arrays in before the soft and parallel bonds (an
-/// effect may have added forces already), `store` copies them back after, before the springs
-/// and contacts add theirs: each particle's force sees the same additions in the same order as
-/// in the scalar kernels, so the same bits. Kept between steps for its capacity only.
-#[derive(Debug, Clone, Default)]
-pub(super) struct ForceRows {
-    rows: Vec<ForceRow>,
-}
-
-impl ForceRows {
-    /// Copy fx, fy and torque of every particle into its row (four at a time: three loads, a
-    /// 4 x 4 transpose with a zero column, four aligned stores).
-    #[target_feature(enable = "avx2")]
-    pub(super) fn load(&mut self, s: &Split) {
-        let n = s.fx.len();
-        if self.rows.len() != n {
-            self.rows.resize(n, ForceRow::default());
-        }
-        let (fx, fy, tq) = (&s.fx[..n], &s.fy[..n], &s.tq[..n]);
-        let rows = &mut self.rows[..n];
-        let n4 = n - n % 4;
-        let ld = |a: &[f64], k: usize| {
-            let a = &a[k..k + 4];
-            // SAFETY: four elements
-            unsafe { _mm256_loadu_pd(a.as_ptr()) }
-        };
-        for k in (0..n4).step_by(4) {
-            let r = rows3(ld(fx, k), ld(fy, k), ld(tq, k));
-            let rs = &mut rows[k..k + 4];
-            for (row, v) in rs.iter_mut().zip(r) {
-                // SAFETY: one 32-byte aligned row (`ForceRow`)
-                unsafe { _mm256_store_pd(row.0.as_mut_ptr(), v) };
-            }
-        }
-        for k in n4..n {
-            rows[k].0 = [fx[k], fy[k], tq[k], 0.0];
-        }
-    }
-
-    /// Copy every row back into fx, fy and torque (the inverse transpose of `load`).
-    #[target_feature(enable = "avx2")]
-    pub(super) fn store(&self, s: &mut Split) {
-        let n = s.fx.len().min(self.rows.len());
-        let (fx, fy, tq) = (&mut s.fx[..n], &mut s.fy[..n], &mut s.tq[..n]);
-        let rows = &self.rows[..n];
-        let n4 = n - n % 4;
-        let st = |a: &mut [f64], k: usize, v: __m256d| {
-            let a = &mut a[k..k + 4];
-            // SAFETY: four elements
-            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) }
-        };
-        for k in (0..n4).step_by(4) {
-            let rs = &rows[k..k + 4];
-            // SAFETY: aligned 32-byte rows (`ForceRow`)
-            let [r0, r1, r2, r3] =
-                [0, 1, 2, 3].map(|l| unsafe { _mm256_load_pd(rs[l].0.as_ptr()) });
-            // [fx0 fx1 tq0 tq1], [fy0 fy1 s0 s1], [fx2 fx3 tq2 tq3], [fy2 fy3 s2 s3]
-            let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
-            let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
-            st(fx, k, _mm256_permute2f128_pd::<0x20>(t0, t2));
-            st(fy, k, _mm256_permute2f128_pd::<0x20>(t1, t3));
-            st(tq, k, _mm256_permute2f128_pd::<0x31>(t0, t2));
-        }
-        for k in n4..n {
-            let r = &rows[k].0;
-            (fx[k], fy[k], tq[k]) = (r[0], r[1], r[2]);
-        }
-    }
-}
-
-/// `kinematics::RunAcc` on the force rows: particle i of the current run of bonds (bonds are
-/// sorted by i) in one register, stored once per run; the same additions in the same order.
-pub(super) struct RowAcc {
-    i: usize,
-    f: __m256d,
-}
-
-impl RowAcc {
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    pub(super) fn new() -> RowAcc {
-        RowAcc {
-            i: usize::MAX,
-            f: _mm256_setzero_pd(),
-        }
-    }
-
-    /// Store the current particle's row.
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    pub(super) fn flush(&self, rows: &mut ForceRows) {
-        if self.i != usize::MAX {
-            let r = &mut rows.rows[self.i];
-            // SAFETY: one 32-byte aligned row
-            unsafe { _mm256_store_pd(r.0.as_mut_ptr(), self.f) };
-        }
-    }
-
-    /// Add `fj` (a `Lanes::fj` row) to particle j's row and `fi` (a `Lanes::fi` row) to
-    /// particle i's, i in the register (a new i stores the previous one first).
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    pub(super) fn add(
-        &mut self,
-        rows: &mut ForceRows,
-        i: usize,
-        j: usize,
-        fj: &[f64; 4],
-        fi: &[f64; 4],
-    ) {
-        if i != self.i {
-            self.flush(rows);
-            self.i = i;
-            // SAFETY: one 32-byte aligned row
-            self.f = unsafe { _mm256_load_pd(rows.rows[i].0.as_ptr()) };
-        }
-        let r = &mut rows.rows[j];
-        // SAFETY: one 32-byte aligned row; `fj` and `fi` are four f64 each
-        unsafe {
-            let (vj, vi) = (_mm256_loadu_pd(fj.as_ptr()), _mm256_loadu_pd(fi.as_ptr()));
-            let p = r.0.as_mut_ptr();
-            _mm256_store_pd(p, _mm256_add_pd(_mm256_load_pd(p), vj));
-            self.f = _mm256_add_pd(self.f, vi);
-        }
-    }
 }
 
 /// The soft bonds `core[..4]` (states `state[..4]`) in their elastic branch

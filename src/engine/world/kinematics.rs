@@ -140,9 +140,9 @@ pub(super) struct Split<'a> {
     pub(super) w: &'a [f64],
     pub(super) th: &'a [f64],
     r: &'a [f64],
-    pub(super) fx: &'a mut [f64],
-    pub(super) fy: &'a mut [f64],
-    pub(super) tq: &'a mut [f64],
+    fx: &'a mut [f64],
+    fy: &'a mut [f64],
+    tq: &'a mut [f64],
 }
 
 impl<'a> Split<'a> {
@@ -189,18 +189,6 @@ impl<'a> Split<'a> {
     }
 }
 
-/// The pair forces of tension `t`, shear `fs` (on j along the tangent) and moment `m`:
-/// [force on j in x, in y (N), torque on j, torque on i (N mm)]; the force on i is the opposite
-/// of the force on j.
-///
-///   F_j = (-T n_x - fs n_y, -T n_y + fs n_x),  tq_j = -l_j fs - M,  tq_i = -l_i fs + M.
-#[inline(always)]
-pub(super) fn pair_forces(k: &PairKin, t: f64, fs: f64, m: f64) -> [f64; 4] {
-    let fxj = -t * k.nx - fs * k.ny;
-    let fyj = -t * k.ny + fs * k.nx;
-    [fxj, fyj, -k.lj * fs - m, -k.li * fs + m]
-}
-
 /// Force and torque on particle `i` of the current run of bonds, held in registers and stored
 /// once per run. Bonds are sorted by i, so consecutive bonds share i; accumulating `fx[i] +=`
 /// through memory would chain every bond of the run on store-to-load latency. Same additions in
@@ -244,8 +232,9 @@ impl RunAcc {
         fs: f64,
         m: f64,
     ) {
-        let [fxj, fyj, tqj, tqi] = pair_forces(k, t, fs, m);
-        self.add(s, i, j, fxj, fyj, tqj, tqi);
+        let fxj = -t * k.nx - fs * k.ny;
+        let fyj = -t * k.ny + fs * k.nx;
+        self.add(s, i, j, fxj, fyj, -k.lj * fs - m, -k.li * fs + m);
     }
 
     /// Add force (fxj, fyj) and torque `tqj` on j, the opposite force and torque `tqi` on i

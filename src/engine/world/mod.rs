@@ -7,8 +7,7 @@
 //! - `neighbours.rs`: the Verlet list of unbonded candidate pairs;
 //! - `kinematics.rs`: pair kinematics shared by the kernels and the run accumulator;
 //! - `bond_forces.rs`: the bond kernels, one per law (soft bond, parallel bond, spring);
-//! - `bond_simd.rs`: the soft and parallel bonds four at a time in AVX2 vectors, scattered into
-//!   packed per-particle force rows (same bits);
+//! - `bond_simd.rs`: the soft and parallel bonds four at a time in AVX2 vectors (same bits);
 //! - `contact_forces.rs`: the linear frictional contact kernel;
 //! - `integrate.rs`: Cundall-damped leapfrog for particles and rigid bodies;
 //! - `integrate_simd.rs`: the free particles' leapfrog four at a time in AVX2 vectors (same bits);
@@ -126,11 +125,6 @@ pub struct World {
     /// (`bond_simd::KinRows`), refreshed at the start of each step's bond forces.
     #[cfg(target_arch = "x86_64")]
     kin: bond_simd::KinRows,
-    /// The particles' forces packed one 32-byte row per particle, the target of the AVX2 bond
-    /// kernels' scatter (`bond_simd::ForceRows`), copied in and back around the soft and
-    /// parallel bonds of each step.
-    #[cfg(target_arch = "x86_64")]
-    frc: bond_simd::ForceRows,
 }
 
 impl World {
