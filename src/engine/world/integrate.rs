@@ -220,6 +220,17 @@ impl<'a> Advance<'a> {
         }
     }
 
+    /// Does every array have the particle count n (`new` cuts them so)?
+    fn uniform(&self) -> bool {
+        let n = self.kind.len();
+        let mutable = [&self.x, &self.y, &self.th, &self.vx, &self.vy, &self.w];
+        let forces = [&self.fx, &self.fy, &self.tq];
+        let fixed = [
+            self.inv_m, self.inv_i, self.x_ref, self.y_ref, self.drift, self.vref,
+        ];
+        mutable.iter().chain(&forces).all(|a| a.len() == n) && fixed.iter().all(|a| a.len() == n)
+    }
+
     /// Advance particle k (free, gripped or fixed; members follow their body later); clear its
     /// forces; returns whether it strayed more than half the skin.
     #[inline(always)]
@@ -290,12 +301,23 @@ impl<'a> Advance<'a> {
     #[target_feature(enable = "avx2")]
     fn all_avx2(&mut self, grips: &mut GripSums) -> bool {
         let n = self.kind.len();
+        // one length check per step instead of one per array and group in `four`
+        assert!(
+            self.uniform(),
+            "every array of the step has the particle count"
+        );
         let mut moved = false;
         for k0 in (0..n).step_by(4) {
             let k1 = (k0 + 4).min(n);
             let kinds = &self.kind[k0..k1];
-            if k1 - k0 == 4 && kinds.iter().all(|&c| c == Kinematics::Dynamic) {
-                moved |= super::integrate_simd::four(self, k0);
+            // the four kinds in one word (`Kinematics` is one byte, `Dynamic` = 0)
+            let all_free = match kinds.first_chunk::<4>() {
+                Some(c) => u32::from_ne_bytes(c.map(|c| c as u8)) == 0,
+                None => false,
+            };
+            if all_free {
+                // SAFETY: k0 + 4 <= n (a full group) and every array has n elements (`uniform`)
+                moved |= unsafe { super::integrate_simd::four(self, k0) };
             } else if !kinds.iter().all(|&c| c == Kinematics::Member) {
                 for k in k0..k1 {
                     moved |= self.one(k, grips);

@@ -24,64 +24,74 @@ fn damped(f: __m256d, v: __m256d, alpha: __m256d) -> __m256d {
     _mm256_mul_pd(f, _mm256_sub_pd(one, _mm256_mul_pd(alpha, sign)))
 }
 
-/// Load four values of `a` from index k.
+/// Load four values of `a` from index k, unchecked: one check per step covers every array and
+/// group (`Advance::all_avx2`), where a check per load cost about a third of this kernel.
+///
+/// SAFETY: k + 4 <= a.len().
 #[target_feature(enable = "avx2")]
 #[inline]
-fn ld(a: &[f64], k: usize) -> __m256d {
-    let a = &a[k..k + 4];
-    // SAFETY: `a` has four elements
-    unsafe { _mm256_loadu_pd(a.as_ptr()) }
+unsafe fn ld(a: &[f64], k: usize) -> __m256d {
+    debug_assert!(k + 4 <= a.len());
+    // SAFETY: the caller's contract
+    unsafe { _mm256_loadu_pd(a.as_ptr().add(k)) }
 }
 
-/// Store four values into `a` from index k.
+/// Store four values into `a` from index k, unchecked (as `ld`).
+///
+/// SAFETY: k + 4 <= a.len().
 #[target_feature(enable = "avx2")]
 #[inline]
-fn st(a: &mut [f64], k: usize, v: __m256d) {
-    let a = &mut a[k..k + 4];
-    // SAFETY: `a` has four elements
-    unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) }
+unsafe fn st(a: &mut [f64], k: usize, v: __m256d) {
+    debug_assert!(k + 4 <= a.len());
+    // SAFETY: the caller's contract
+    unsafe { _mm256_storeu_pd(a.as_mut_ptr().add(k), v) }
 }
 
 /// Advance the four free (`Kinematics::Dynamic`) particles k..k + 4 and clear their forces;
 /// returns whether one strayed more than half the skin.
+///
+/// SAFETY: every array of `a` has at least k + 4 elements.
 #[target_feature(enable = "avx2")]
-pub(super) fn four(a: &mut Advance, k: usize) -> bool {
-    let dt = _mm256_set1_pd(a.dt);
-    let alpha = _mm256_set1_pd(a.alpha);
-    let inv_m = ld(a.inv_m, k);
-    let (fx, mut vx) = (ld(a.fx, k), ld(a.vx, k));
-    // undamped (the strip): F itself, without reading the reference velocity
-    let fxd = if a.alpha == 0.0 {
-        fx
-    } else {
-        damped(fx, _mm256_sub_pd(vx, ld(a.vref, k)), alpha)
-    };
-    vx = _mm256_add_pd(vx, _mm256_mul_pd(_mm256_mul_pd(fxd, inv_m), dt));
-    let vy = ld(a.vy, k);
-    let fyd = damped(ld(a.fy, k), vy, alpha);
-    let vy = _mm256_add_pd(vy, _mm256_mul_pd(_mm256_mul_pd(fyd, inv_m), dt));
-    let x = _mm256_add_pd(ld(a.x, k), _mm256_mul_pd(vx, dt));
-    let y = _mm256_add_pd(ld(a.y, k), _mm256_mul_pd(vy, dt));
-    st(a.vx, k, vx);
-    st(a.vy, k, vy);
-    st(a.x, k, x);
-    st(a.y, k, y);
-    let zero = _mm256_setzero_pd();
-    if a.torques {
-        let w = ld(a.w, k);
-        let tqd = damped(ld(a.tq, k), w, alpha);
-        let w = _mm256_add_pd(w, _mm256_mul_pd(_mm256_mul_pd(tqd, ld(a.inv_i, k)), dt));
-        let th = _mm256_add_pd(ld(a.th, k), _mm256_mul_pd(w, dt));
-        st(a.w, k, w);
-        st(a.th, k, th);
-        st(a.tq, k, zero);
+pub(super) unsafe fn four(a: &mut Advance, k: usize) -> bool {
+    // SAFETY (every `ld` and `st` of the block): the caller's contract
+    unsafe {
+        let dt = _mm256_set1_pd(a.dt);
+        let alpha = _mm256_set1_pd(a.alpha);
+        let inv_m = ld(a.inv_m, k);
+        let (fx, mut vx) = (ld(a.fx, k), ld(a.vx, k));
+        // undamped (the strip): F itself, without reading the reference velocity
+        let fxd = if a.alpha == 0.0 {
+            fx
+        } else {
+            damped(fx, _mm256_sub_pd(vx, ld(a.vref, k)), alpha)
+        };
+        vx = _mm256_add_pd(vx, _mm256_mul_pd(_mm256_mul_pd(fxd, inv_m), dt));
+        let vy = ld(a.vy, k);
+        let fyd = damped(ld(a.fy, k), vy, alpha);
+        let vy = _mm256_add_pd(vy, _mm256_mul_pd(_mm256_mul_pd(fyd, inv_m), dt));
+        let x = _mm256_add_pd(ld(a.x, k), _mm256_mul_pd(vx, dt));
+        let y = _mm256_add_pd(ld(a.y, k), _mm256_mul_pd(vy, dt));
+        st(a.vx, k, vx);
+        st(a.vy, k, vy);
+        st(a.x, k, x);
+        st(a.y, k, y);
+        let zero = _mm256_setzero_pd();
+        if a.torques {
+            let w = ld(a.w, k);
+            let tqd = damped(ld(a.tq, k), w, alpha);
+            let w = _mm256_add_pd(w, _mm256_mul_pd(_mm256_mul_pd(tqd, ld(a.inv_i, k)), dt));
+            let th = _mm256_add_pd(ld(a.th, k), _mm256_mul_pd(w, dt));
+            st(a.w, k, w);
+            st(a.th, k, th);
+            st(a.tq, k, zero);
+        }
+        st(a.fx, k, zero);
+        st(a.fy, k, zero);
+        let drift = _mm256_mul_pd(ld(a.drift, k), _mm256_set1_pd(a.tau));
+        let ux = _mm256_sub_pd(_mm256_sub_pd(x, ld(a.x_ref, k)), drift);
+        let uy = _mm256_sub_pd(y, ld(a.y_ref, k));
+        let u2 = _mm256_add_pd(_mm256_mul_pd(ux, ux), _mm256_mul_pd(uy, uy));
+        let far = _mm256_cmp_pd::<_CMP_GT_OQ>(u2, _mm256_set1_pd(a.half_skin2));
+        _mm256_movemask_pd(far) != 0
     }
-    st(a.fx, k, zero);
-    st(a.fy, k, zero);
-    let drift = _mm256_mul_pd(ld(a.drift, k), _mm256_set1_pd(a.tau));
-    let ux = _mm256_sub_pd(_mm256_sub_pd(x, ld(a.x_ref, k)), drift);
-    let uy = _mm256_sub_pd(y, ld(a.y_ref, k));
-    let u2 = _mm256_add_pd(_mm256_mul_pd(ux, ux), _mm256_mul_pd(uy, uy));
-    let far = _mm256_cmp_pd::<_CMP_GT_OQ>(u2, _mm256_set1_pd(a.half_skin2));
-    _mm256_movemask_pd(far) != 0
 }
