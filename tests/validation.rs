@@ -482,8 +482,8 @@ fn case_confusable_rate(check: &mut impl FnMut(bool, String)) {
 fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
     let truth = json!({"interlayer_mm": 0.67});
     let d = run_on(
-        "interlayer 0.67 mm for 0.76 (wrong input), MTCT + UT",
-        &study_with_ut(&truth, 1061),
+        "interlayer 0.67 mm for 0.76 (wrong input), MTCT + UT, pvb.radius_scale 0.5",
+        &wrong_input_study(&truth, 1061, true),
     );
     check_input(check, &d, "wrong input + UT", "interlayer_mm", 0.67);
 }
@@ -492,10 +492,9 @@ fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
 /// interlayer and a softer PVB are confusable): the input must be named, as the answer or as one
 /// of equals with a discriminating measurement.
 fn case_wrong_input_mtct_only(check: &mut impl FnMut(bool, String)) {
-    let d = run_case(
-        "interlayer 0.67 mm for 0.76 (wrong input), MTCT only",
-        &json!({"interlayer_mm": 0.67}),
-        1061,
+    let d = run_on(
+        "interlayer 0.67 mm for 0.76 (wrong input), MTCT only, pvb.radius_scale 0.5",
+        &wrong_input_study(&json!({"interlayer_mm": 0.67}), 1061, false),
     );
     check(
         (d.best_class.as_deref() == Some("input") && names(&d, "interlayer_mm"))
@@ -504,6 +503,32 @@ fn case_wrong_input_mtct_only(check: &mut impl FnMut(bool, String)) {
                 && d.discrimination.is_some()),
         format!("wrong input, MTCT only: {}", d.verdict),
     );
+}
+
+/// PVB disk size of the wrong-input cases, as a factor on the coarse radii (`pvb.radius_scale`,
+/// in the conditions, so the model and the specimens both have it): at the coarse radii only
+/// about 2-3 PVB disks fit across the 0.76 mm interlayer, and a fresh packing's force steps with
+/// that count (README, Validation loop, Shortfalls (1)); half the radius puts about 4-5 across.
+const WRONG_INPUT_PVB_RADIUS_SCALE: f64 = 0.5;
+
+/// The wrong-input study: the MTCT curves at N50 10 and 40 (specimens on seeds seed0, seed0 + 1)
+/// and, `with_ut`, the PVB-only UT curve (seed0 + 2), as `study` / `study_with_ut` but with the
+/// conditions at [`WRONG_INPUT_PVB_RADIUS_SCALE`]. Only the laminates get `truth` (a dimension
+/// of the laminate: the UT film is cut from the sheet on its own).
+fn wrong_input_study(truth: &Value, seed0: u64, with_ut: bool) -> Vec<Measurement> {
+    let finer = |mut c: Value| {
+        c["pvb"] = json!({"radius_scale": WRONG_INPUT_PVB_RADIUS_SCALE});
+        c
+    };
+    let mut ms: Vec<Measurement> = N50S
+        .iter()
+        .enumerate()
+        .map(|(k, &n)| measurement(&finer(conditions(n)), truth, seed0 + k as u64))
+        .collect();
+    if with_ut {
+        ms.push(measurement(&finer(ut_conditions()), &json!({}), seed0 + 2));
+    }
+    ms
 }
 
 /// `input` must be the answer of the input class with the words of an input, its truth `value`
