@@ -3,9 +3,19 @@
 //! When two fitted alternatives (two effects, or an effect and a wrong input) explain the data
 //! equally well, both are simulated under other conditions derived from a measured curve: another
 //! fragment density (N50 / 2, 2 N50), the other crack layout, a test temperature of 0 or 40 degC,
-//! half or twice the grip speed, loading to twice the displacement, the other test (TCT for an
-//! MTCT curve and back), and a PVB-only uniaxial tension (UT) of the same material to
+//! half or twice the grip speed, a slower test (a tenth of the grip speed over
+//! [`SLOW_TRAVEL`] of the travel, see below), loading to twice the displacement, the other test
+//! (TCT for an MTCT curve and back), and a PVB-only uniaxial tension (UT) of the same material to
 //! [`UT_STRAIN`] (it tells a change of the PVB itself from one at the cracks or the interface).
+//!
+//! The slower test is there for a rate effect: a Maxwell branch (`pvb_rate`, tau 0.05 s) adds
+//! about g (1 - exp(-T/tau)) tau / T of the calibrated stiffness over a loading time T, so it
+//! fades as T grows past tau, while a stiffer PVB (`temperature`, `pvb.emod_mpa`) does not. A
+//! loading time >> tau would cost >> the measured run's steps (steps = travel / (speed dt)), and
+//! the diagnosis holds every run within its step budget (default 4 x the baseline's steps), so
+//! the test goes to [`SLOW_TRAVEL`] of the travel at a tenth of the speed: 3 x the measured
+//! loading time (0.06 s = 1.2 tau at the paper's 200 mm/s to 4 mm), 3.06 x its steps (the run
+//! goes 2 % past the last point), a margin for a stiffer alternative's smaller time step.
 //! Under each condition j the expected uncertainty of a new measurement of
 //! the difference is sigma_j = sqrt((e rms(y_a))^2 + sd_a,j^2 + sd_b,j^2), with e the relative
 //! noise of the measured curve and sd_a, sd_b the ensembles' spreads, and the separation is the rms
@@ -24,6 +34,12 @@ use serde_json::Value;
 const POINTS: usize = 40;
 /// Nominal strain of the proposed UT test (the PVB's small-strain and yield regime).
 const UT_STRAIN: f64 = 0.4;
+/// Grip speed of the slower test as a fraction of the measured one (module header).
+const SLOW_SPEED: f64 = 0.1;
+/// Part of the measured travel the slower test goes to: its loading time is SLOW_TRAVEL /
+/// SLOW_SPEED = 3 x the measured one, its steps about as many times, under the diagnosis's default
+/// step budget of 4 x (module header).
+pub const SLOW_TRAVEL: f64 = 0.3;
 
 /// Separation of two alternatives under one condition.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -100,6 +116,7 @@ pub fn variants(m: &Measurement) -> Vec<(String, Measurement)> {
             out.push((label, t));
         }
     }
+    out.extend(slower_test(m, &plan, last));
     if m.x_name == "displacement_mm" && plan.test != crate::input::TestKind::Ut {
         out.extend(other_test(m, &plan, last));
     }
@@ -189,6 +206,29 @@ fn single_changes(
         ));
     }
     v
+}
+
+/// The slower test (module header): a tenth of the grip speed over [`SLOW_TRAVEL`] of the
+/// measured travel (a set `displacement_mm` is dropped, so the run goes 2 % past the last point,
+/// as the measured one without it), if it plans.
+fn slower_test(
+    m: &Measurement,
+    plan: &crate::input::Plan,
+    last: f64,
+) -> Option<(String, Measurement)> {
+    let mut c2 = m.conditions.clone();
+    let s = plan.speed_mm_s * SLOW_SPEED;
+    c2.insert("speed_mm_s".into(), Value::from(s));
+    c2.remove("displacement_mm");
+    let x_to = last * SLOW_TRAVEL;
+    let unit = if m.x_name == "strain" { "" } else { " mm" };
+    let t = curve_template(m, c2, x_to);
+    t.plan(&[], 0).is_ok().then(|| {
+        (
+            format!("a slower test (grip speed {s} mm/s, a tenth) to {x_to:.3}{unit}"),
+            t,
+        )
+    })
 }
 
 /// The same material in the other crack test (TCT for MTCT and back), if it plans.
@@ -303,6 +343,37 @@ mod tests {
             curve_y: vec![],
             steps: 0,
             members: vec![],
+        }
+    }
+
+    #[test]
+    fn the_slower_test_loads_three_times_longer_within_the_step_budget() {
+        use crate::analysis::measurement::test_curve;
+        use serde_json::json;
+        for cond in [
+            json!({"test": "mtct", "n50": 10, "displacement_mm": 1.5}),
+            json!({"test": "mtct", "n50": 10}),
+        ] {
+            let m = test_curve("m", &cond);
+            let measured = m.plan(&[], 0).unwrap();
+            let vars = variants(&m);
+            let (label, slow) = vars
+                .iter()
+                .find(|(l, _)| l.starts_with("a slower test"))
+                .expect("a slower test is proposed");
+            let p = slow.plan(&[], 0).unwrap();
+            assert!(
+                (p.speed_mm_s - 0.1 * measured.speed_mm_s).abs() < 1e-9,
+                "{label}"
+            );
+            // loading time (travel / speed) and so steps at the same time step, vs the measured
+            let time = |p: &crate::input::Plan| p.displacement_mm / p.speed_mm_s;
+            let ratio = time(&p) / time(&measured);
+            assert!((2.9..3.1).contains(&ratio), "{label}: {ratio}");
+            assert!(ratio < 4.0, "within the default step budget");
+            let last = m.x.last().copied().unwrap();
+            assert!((slow.x.last().unwrap() - SLOW_TRAVEL * last).abs() < 1e-12);
+            assert!(p.displacement_mm >= SLOW_TRAVEL * last);
         }
     }
 
