@@ -474,11 +474,16 @@ fn case_confusable_rate(check: &mut impl FnMut(bool, String)) {
 /// are fresh packings of 0.67 mm on their own seeds. Before the paired packings every trial drew
 /// a new packing (measured 2026-12-15: the coarse MTCT force was not monotone in the thickness,
 /// N50 40 at 2 mm: 24.7 N at 0.62 mm, 28.7 at 0.76, 35.9 at 0.90, 31.4 at 1.00), and the case
-/// failed (README, Validation loop, Shortfalls (1)). With them (measured 2026-12-24 05:21-05:33
-/// UTC, load 15-18) `interlayer_mm` is refined and significant (0.608 mm at the lower bound, 95 %:
-/// 0.608-0.708, p 1.8e-4) but `crack_band_softening` 0.772 fits better (dchi^2 206 against 171):
-/// the fresh coarse packings of 0.67 mm are softer than any mapped thickness in the window, so
-/// the case stays in the ignored `validation_loop_harder_cases`.
+/// failed (README, Validation loop, Shortfalls (1)). With them, at the coarse radii (measured
+/// 2026-12-24 05:21-05:33 UTC, load 15-18) `interlayer_mm` was refined and significant (0.608 mm
+/// at the lower bound, 95 %: 0.608-0.708, p 1.8e-4) but `crack_band_softening` 0.772 fitted
+/// better (dchi^2 206 against 171): with 2-3 PVB disks across, the fresh coarse packings of 0.67
+/// mm are softer than any mapped thickness in the window. At half the PVB radius
+/// ([`WRONG_INPUT_PVB_RADIUS_SCALE`], 2026-12-25 05:38-06:03 UTC, load 5-12, 1470 s) it passes:
+/// `interlayer_mm` 0.608 (95 %: 0.608-0.684) is the answer, dchi^2 76.8, p 1.4e-3, reported as
+/// equal with `crack_band_softening` 0.929 (chi^2 +11.8) and `width_mm` 38.8 (+15.5); still at
+/// the lower bound. About 25 min under load: it stays in the ignored
+/// `validation_loop_harder_cases`.
 fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
     let truth = json!({"interlayer_mm": 0.67});
     let d = run_on(
@@ -490,7 +495,9 @@ fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
 
 /// The same specimens without the UT curve (informative: on MTCT curves alone the thinner
 /// interlayer and a softer PVB are confusable): the input must be named, as the answer or as one
-/// of equals with a discriminating measurement.
+/// of equals with a discriminating measurement. At [`WRONG_INPUT_PVB_RADIUS_SCALE`] (2026-12-25
+/// 06:09-06:23 UTC, load 2-7, 816 s) it passes: `interlayer_mm` first, equal with `width_mm` and
+/// `crack_band_softening` (the same fits as with the UT curve, which none of the three reaches).
 fn case_wrong_input_mtct_only(check: &mut impl FnMut(bool, String)) {
     let d = run_on(
         "interlayer 0.67 mm for 0.76 (wrong input), MTCT only, pvb.radius_scale 0.5",
@@ -605,8 +612,8 @@ fn case_offset(check: &mut impl FnMut(bool, String)) {
 
 /// The cases too slow for CI or that do not pass yet (README, Validation loop: the table and the
 /// shortfalls): the confusable pairs pass (the 23 degC one with 32 controls, at the detection
-/// limit; each took ~16 min under load 10-19), the wrong input is seen but not named at coarse
-/// resolution. Run with `--ignored`.
+/// limit; each took ~16 min under load 10-19); the wrong input passes at half the PVB radius
+/// (14-25 min, 2026-12-25). Run with `--ignored`.
 #[test]
 #[ignore = "shortfalls at coarse resolution, see README Validation loop"]
 fn validation_loop_harder_cases() {
