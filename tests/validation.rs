@@ -482,8 +482,8 @@ fn case_confusable_rate(check: &mut impl FnMut(bool, String)) {
 /// ([`WRONG_INPUT_PVB_RADIUS_SCALE`], 2026-12-25 05:38-06:03 UTC, load 5-12, 1470 s) it passes:
 /// `interlayer_mm` 0.608 (95 %: 0.608-0.684) is the answer, dchi^2 76.8, p 1.4e-3, reported as
 /// equal with `crack_band_softening` 0.929 (chi^2 +11.8) and `width_mm` 38.8 (+15.5); still at
-/// the lower bound. About 25 min under load: it stays in the ignored
-/// `validation_loop_harder_cases`.
+/// the lower bound; the same on the final code (06:35-06:42 UTC, load 2-4, 412 s). Minutes,
+/// not CI's seconds: it stays in the ignored `validation_loop_harder_cases`.
 fn case_wrong_input(check: &mut impl FnMut(bool, String)) {
     let truth = json!({"interlayer_mm": 0.67});
     let d = run_on(
@@ -613,7 +613,7 @@ fn case_offset(check: &mut impl FnMut(bool, String)) {
 /// The cases too slow for CI or that do not pass yet (README, Validation loop: the table and the
 /// shortfalls): the confusable pairs pass (the 23 degC one with 32 controls, at the detection
 /// limit; each took ~16 min under load 10-19); the wrong input passes at half the PVB radius
-/// (14-25 min, 2026-12-25). Run with `--ignored`.
+/// (5-7 min at load 2-4, 14-25 min under load 5-13, 2026-12-25). Run with `--ignored`.
 #[test]
 #[ignore = "shortfalls at coarse resolution, see README Validation loop"]
 fn validation_loop_harder_cases() {
