@@ -401,6 +401,12 @@ fn case_confusable_rate(check: &mut impl FnMut(bool, String)) {
     {
         change.insert("temperature_c".into(), json!(v.parse::<f64>().unwrap()));
     } else {
+        // a condition this check cannot simulate (e.g. the slower test, which also shortens the
+        // travel) must not pass unchecked
+        check(
+            false,
+            format!("confusable rate/temperature: named condition {c:?} is not simulated here"),
+        );
         return;
     }
     let fitted = |name: &str| -> Value {
