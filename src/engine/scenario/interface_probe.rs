@@ -782,12 +782,16 @@ fn account_of(plan: &Plan, mut w: World, keep_bonds: bool) -> Result<DebondAccou
     w.affine_start(plan.speed_mm_s);
     // the damping reference field is the start velocity (`loading.rs`)
     let vref = w.particles.vx.clone();
+    // a glass-PVB bond still in place: those removed before loading (the lap shear's top
+    // sheet) bond nothing
+    let live_interface = |w: &World, b: usize| {
+        w.bonds.class[b] == BondClass::GlassPvb && w.bonds.state[b] != bond::REMOVED
+    };
     let first_layer: Vec<bool> = {
         let p = &w.particles;
         let mut f = vec![false; p.len()];
         for (b, c) in w.bonds.core.iter().enumerate() {
-            // bonds removed before loading (the lap shear's top sheet) bond nothing
-            if w.bonds.class[b] == BondClass::GlassPvb && w.bonds.state[b] != bond::REMOVED {
+            if live_interface(&w, b) {
                 f[c.i as usize] |= p.material[c.i as usize] == Material::Pvb;
                 f[c.j as usize] |= p.material[c.j as usize] == Material::Pvb;
             }
@@ -797,10 +801,9 @@ fn account_of(plan: &Plan, mut w: World, keep_bonds: bool) -> Result<DebondAccou
     let glass: Vec<usize> = adhesion_particles(&w)
         .into_iter()
         .filter(|&k| {
-            w.bonds_of(k).iter().any(|&(_, b)| {
-                w.bonds.class[b as usize] == BondClass::GlassPvb
-                    && w.bonds.state[b as usize] != bond::REMOVED
-            })
+            w.bonds_of(k)
+                .iter()
+                .any(|&(_, b)| live_interface(&w, b as usize))
         })
         .collect();
     let mut ledger = Ledger::new(&w);
