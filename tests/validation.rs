@@ -86,16 +86,27 @@ async fn post(a: &App, uri: &str, v: Value) -> (StatusCode, Value) {
 
 /// The MTCT curves at N50 10 and 40, specimens on seeds seed0, seed0 + 1.
 fn study(truth: &Value, seed0: u64) -> Vec<Measurement> {
+    study_in(truth, seed0, &|c| c)
+}
+
+/// `study` with every measurement's conditions passed through `cond` (the model, its controls
+/// and the specimens all see them).
+fn study_in(truth: &Value, seed0: u64, cond: &dyn Fn(Value) -> Value) -> Vec<Measurement> {
     N50S.iter()
         .enumerate()
-        .map(|(k, &n)| measurement(&conditions(n), truth, seed0 + k as u64))
+        .map(|(k, &n)| measurement(&cond(conditions(n)), truth, seed0 + k as u64))
         .collect()
 }
 
 /// The MTCT curves plus a PVB-only uniaxial tension curve of the same material (seed0 + 2), as
 /// a careful experimentalist adds one: it sees the PVB without cracks or glass.
 fn study_with_ut(truth: &Value, seed0: u64) -> Vec<Measurement> {
-    let mut ms = study(truth, seed0);
+    study_with_ut_in(truth, seed0, &|c| c)
+}
+
+/// `study_with_ut` with every measurement's conditions passed through `cond`.
+fn study_with_ut_in(truth: &Value, seed0: u64, cond: &dyn Fn(Value) -> Value) -> Vec<Measurement> {
+    let mut ms = study_in(truth, seed0, cond);
     // only material-level changes reach a UT specimen (no cracks, no glass, no interface)
     let pvb_only: serde_json::Map<String, Value> = truth
         .as_object()
@@ -105,7 +116,7 @@ fn study_with_ut(truth: &Value, seed0: u64) -> Vec<Measurement> {
         .map(|(k, v)| (k.clone(), v.clone()))
         .collect();
     ms.push(measurement(
-        &ut_conditions(),
+        &cond(ut_conditions()),
         &Value::Object(pvb_only),
         seed0 + 2,
     ));
@@ -533,15 +544,11 @@ fn wrong_input_study(truth: &Value, seed0: u64, with_ut: bool) -> Vec<Measuremen
         c["pvb"] = json!({"radius_scale": WRONG_INPUT_PVB_RADIUS_SCALE});
         c
     };
-    let mut ms: Vec<Measurement> = N50S
-        .iter()
-        .enumerate()
-        .map(|(k, &n)| measurement(&finer(conditions(n)), truth, seed0 + k as u64))
-        .collect();
     if with_ut {
-        ms.push(measurement(&finer(ut_conditions()), &json!({}), seed0 + 2));
+        study_with_ut_in(truth, seed0, &finer)
+    } else {
+        study_in(truth, seed0, &finer)
     }
-    ms
 }
 
 /// `input` must be the answer of the input class with the words of an input, its truth `value`
