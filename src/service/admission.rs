@@ -31,7 +31,8 @@ use axum::http::StatusCode;
 use serde::Serialize;
 
 /// Core-seconds per particle-step: the slowest single-thread rate measured on the paper runs
-/// (TCT paper, 15.5 M particle-steps/s; 2026-12-13, docs/benchmark.md, History), rounded down to 15 M.
+/// (TCT paper, 15.5 M particle-steps/s on 2026-12-13; docs/benchmark.md, History), rounded
+/// down to 15 M.
 pub const COST_PER_PARTICLE_STEP_S: f64 = 1.0 / 15.0e6;
 
 /// Core-seconds of set-up (packing, bonding) per particle: 95 s for the largest allowed
