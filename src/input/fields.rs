@@ -413,7 +413,7 @@ pub static FIELDS: &[Field] = &[
     number("interface.friction", "-", Num(0.5), range(0.0, 10.0), LAMINATES,
         "friction coefficient of the contact after debonding (not given in the paper)"),
     choice("interface.shape", &["bumpy", "smooth"], DefaultValue::Choice("bumpy"), LAMINATES,
-        "glass-PVB interface: the interface row of glass disks carries the adhesion (`bumpy`, the paper's discretisation and TCT calibration) or a flat face per fragment with the bumpy Table 2 interface homogenised per unit area (`smooth`: independent of the glass disk radius; TCT 248 N, quasi-static at the default mass_scale; docs/fidelity.md, section 8)"),
+        "glass-PVB interface: the interface row of glass disks carries the adhesion (`bumpy`, the paper's discretisation and TCT calibration) or a flat face per fragment with the bumpy Table 2 interface homogenised per unit area (`smooth`: independent of the glass disk radius; TCT 248 N on seeds 1-3, 268 N on 16, quasi-static at the default mass_scale; docs/fidelity.md, section 8)"),
     number("glass.young_mpa", "MPa", Num(70_000.0), pos(1e7), LAMINATES, "Young's modulus"),
     number("glass.poisson", "-", Num(0.22), range(0.0, 1.0 / 3.0), LAMINATES,
         "Poisson's ratio (the plane-stress hexagonal lattice needs nu <= 1/3)"),
