@@ -338,10 +338,21 @@ fn run_null_with(
     if let Some(x) = &d.discrimination {
         for c in &x.conditions {
             eprintln!(
-                "   separation {:.2} (max {:.2}) under {}",
-                c.rms_sigma, c.max_sigma, c.condition
+                "   separation {:.2} (max {:.2}) under {} ({} steps{})",
+                c.rms_sigma,
+                c.max_sigma,
+                c.condition,
+                c.steps,
+                c.note
+                    .as_deref()
+                    .map(|n| format!("; {n}"))
+                    .unwrap_or_default()
             );
         }
+        eprintln!(
+            "   discrimination: {} runs in {:.1} s, step budget {} ({} x the baseline's), {} condition(s) dropped",
+            x.simulations, x.wall_s, x.step_budget, x.step_budget_factor, x.dropped
+        );
     }
     d
 }
@@ -401,6 +412,21 @@ fn case_confusable_rate(check: &mut impl FnMut(bool, String)) {
     // nearer the fitted `pvb_rate` than the fitted `temperature` (3-seed means, N50 10)
     let Some(c) = cond else { return };
     let mut change = serde_json::Map::new();
+    // the travel the curves are compared over (the slower test's is shorter)
+    let mut travel = DISPLACEMENT_MM;
+    // "a slower test (grip speed S mm/s, a tenth) to X mm", "a quasi-static test (grip speed S
+    // mm/s, a tenth, over the whole travel) to X mm": (S, X)
+    let slow = [
+        "a slower test (grip speed ",
+        "a quasi-static test (grip speed ",
+    ]
+    .iter()
+    .find_map(|p| c.strip_prefix(p))
+    .and_then(|r| {
+        let (s, rest) = r.split_once(" mm/s")?;
+        let x = rest.rsplit_once(") to ")?.1.strip_suffix(" mm")?;
+        Some((s.parse::<f64>().ok()?, x.parse::<f64>().ok()?))
+    });
     if let Some(v) = c
         .strip_prefix("grip speed ")
         .and_then(|r| r.strip_suffix(" mm/s"))
@@ -411,9 +437,15 @@ fn case_confusable_rate(check: &mut impl FnMut(bool, String)) {
         .and_then(|r| r.strip_suffix(" degC"))
     {
         change.insert("temperature_c".into(), json!(v.parse::<f64>().unwrap()));
+    } else if let Some((s, x)) = slow {
+        change.insert("speed_mm_s".into(), json!(s));
+        if x < DISPLACEMENT_MM - 1e-9 {
+            // the run goes 2 % past the last point, as the diagnosis's does
+            change.insert("displacement_mm".into(), json!(1.02 * x));
+        }
+        travel = x;
     } else {
-        // a condition this check cannot simulate (e.g. the slower test, which also shortens the
-        // travel) must not pass unchecked
+        // a condition this check cannot simulate must not pass unchecked
         check(
             false,
             format!("confusable rate/temperature: named condition {c:?} is not simulated here"),
@@ -442,7 +474,7 @@ fn case_confusable_rate(check: &mut impl FnMut(bool, String)) {
             let r = simulate(&parse_spec(&spec).unwrap()).unwrap();
             let (xs, fs) = (&r.curve.displacement_mm, &r.curve.force_n);
             for (k, a) in acc.iter_mut().enumerate() {
-                let x = DISPLACEMENT_MM * (k + 1) as f64 / 40.0;
+                let x = travel * (k + 1) as f64 / 40.0;
                 let j = xs.partition_point(|&v| v <= x).clamp(1, xs.len() - 1);
                 let f = fs[j - 1] + (fs[j] - fs[j - 1]) * (x - xs[j - 1]) / (xs[j] - xs[j - 1]);
                 *a += f / seeds.len() as f64;
@@ -681,17 +713,24 @@ fn one_case_confusable() {
     one_case(|c| case_confusable(&mut |ok, w| c(ok, w)));
 }
 
-/// False-alarm rate of the decision rule: `CONTROLS` control studies (baseline physics on other
-/// specimens, seeds 2001, 2011, ..., estimated uncertainty) must get "no effect needed" in all but
-/// at most 1 in 20. Ignored in CI (20 diagnoses, about 30 min on a loaded 2-core box); run with
-/// `cargo test --release --test validation -- --ignored false_alarm_rate_on_controls --nocapture`.
+/// False-alarm rate of the decision rule: `FRAGLAM_CONTROLS` control studies (default 20;
+/// baseline physics on other specimens, seeds 2001, 2011, ..., estimated uncertainty) must get
+/// "no effect needed" in all but at most 1 in 20. Prints the count with its exact 95 %
+/// (Clopper-Pearson) interval and which controls alarmed. Ignored in CI (20 diagnoses, about 20-30
+/// min on a 2-core box); run with `cargo test --release --test validation -- --ignored
+/// false_alarm_rate_on_controls --nocapture` (`FRAGLAM_CONTROLS=32` for 32 studies).
 #[test]
 #[ignore]
 fn false_alarm_rate_on_controls() {
-    const CONTROLS: u64 = 20;
+    let controls: u64 = std::env::var("FRAGLAM_CONTROLS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or(20);
+    let t0 = Instant::now();
     let mut alarms = vec![];
     let mut closest = vec![];
-    for k in 0..CONTROLS {
+    for k in 0..controls {
         let d = run_null(&format!("control {k}"), &study(&json!({}), 2001 + 10 * k));
         let p = d
             .candidates
@@ -702,23 +741,111 @@ fn false_alarm_rate_on_controls() {
             .fold(1.0, f64::min);
         closest.push(p);
         if d.verdict_kind != VerdictKind::NoEffectNeeded {
-            alarms.push(format!("control {k}: {}", d.verdict));
+            alarms.push(format!(
+                "control {k} (seeds {}/{}): {:?} {}",
+                2001 + 10 * k,
+                2002 + 10 * k,
+                d.verdict_kind,
+                d.verdict
+            ));
         }
     }
+    let (lo, hi) = clopper_pearson(alarms.len() as u64, controls, 0.05);
     eprintln!(
-        "false alarms: {} of {CONTROLS}; smallest candidate p per control: {:?}",
+        "false alarms: {} of {controls} (95 % Clopper-Pearson {:.4}-{:.4}) in {:.0} s; smallest candidate p per control: {:?}\n{}",
         alarms.len(),
+        lo,
+        hi,
+        t0.elapsed().as_secs_f64(),
         closest
             .iter()
             .map(|p| format!("{p:.1e}"))
-            .collect::<Vec<_>>()
+            .collect::<Vec<_>>(),
+        alarms.join("\n")
     );
     assert!(
-        alarms.len() as u64 * 20 <= CONTROLS,
-        "{} of {CONTROLS}:\n{}",
+        alarms.len() as u64 * 20 <= controls,
+        "{} of {controls}:\n{}",
         alarms.len(),
         alarms.join("\n")
     );
+}
+
+/// P(X <= x) for X ~ Binomial(n, p), summed in logs (n up to a few thousand).
+fn binomial_cdf(x: u64, n: u64, p: f64) -> f64 {
+    if p <= 0.0 {
+        return 1.0;
+    }
+    if p >= 1.0 {
+        return if x >= n { 1.0 } else { 0.0 };
+    }
+    let (lp, lq) = (p.ln(), (1.0 - p).ln());
+    let mut log_choose = 0.0; // ln C(n, 0)
+    let mut sum = 0.0;
+    for k in 0..=x.min(n) {
+        if k > 0 {
+            log_choose += ((n - k + 1) as f64).ln() - (k as f64).ln();
+        }
+        sum += (log_choose + k as f64 * lp + (n - k) as f64 * lq).exp();
+    }
+    sum.min(1.0)
+}
+
+/// Exact (Clopper-Pearson 1934) two-sided 1 - alpha interval for x successes in n trials: the
+/// lower end solves P(X >= x; p) = alpha / 2 (0 for x = 0), the upper P(X <= x; p) = alpha / 2 (1
+/// for x = n); both by bisection, since the tail probabilities are monotone in p.
+fn clopper_pearson(x: u64, n: u64, alpha: f64) -> (f64, f64) {
+    let solve = |f: &dyn Fn(f64) -> f64| -> f64 {
+        // f increasing in p, root of f(p) = 0 in (0, 1)
+        let (mut a, mut b) = (0.0f64, 1.0f64);
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if f(m) < 0.0 {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    };
+    let lo = if x == 0 {
+        0.0
+    } else {
+        // P(X >= x; p) = 1 - P(X <= x - 1; p), increasing in p
+        solve(&|p| 1.0 - binomial_cdf(x - 1, n, p) - alpha / 2.0)
+    };
+    let hi = if x >= n {
+        1.0
+    } else {
+        // P(X <= x; p) decreasing in p
+        solve(&|p| alpha / 2.0 - binomial_cdf(x, n, p))
+    };
+    (lo, hi)
+}
+
+#[test]
+fn clopper_pearson_matches_the_tables() {
+    // 0 of n: upper end 1 - (alpha/2)^(1/n) in closed form
+    let (lo, hi) = clopper_pearson(0, 20, 0.05);
+    assert_eq!(lo, 0.0);
+    assert!(
+        (hi - (1.0 - 0.025f64.powf(1.0 / 20.0))).abs() < 1e-9,
+        "{hi}"
+    );
+    // n of n mirrors it
+    let (lo, hi) = clopper_pearson(20, 20, 0.05);
+    assert!((lo - 0.025f64.powf(1.0 / 20.0)).abs() < 1e-9 && hi == 1.0);
+    // 1 of 20: the lower end 1 - 0.975^(1/20) = 0.0012651 in closed form, the upper 0.24873
+    // (R binom.test(1, 20)$conf.int)
+    let (lo, hi) = clopper_pearson(1, 20, 0.05);
+    assert!(
+        (lo - (1.0 - 0.975f64.powf(1.0 / 20.0))).abs() < 1e-9,
+        "{lo}"
+    );
+    assert!((hi - 0.248_73).abs() < 1e-4, "{hi}");
+    // 5 of 10 is symmetric about 1/2
+    let (lo, hi) = clopper_pearson(5, 10, 0.05);
+    assert!((lo + hi - 1.0).abs() < 1e-9);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
