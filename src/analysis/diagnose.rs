@@ -120,6 +120,10 @@ pub struct DiagnoseOptions {
     pub false_alarm: Option<f64>,
     /// Propose a discriminating measurement when candidates tie (default true).
     pub discriminate: Option<bool>,
+    /// Step budget of a discriminating run as a multiple of the baseline's steps on the measured
+    /// curve (default 12, 1..=40; `discriminate.rs`): it runs only the two fitted alternatives,
+    /// so it can afford the quasi-static test the candidates' budget cannot.
+    pub discriminate_step_budget_factor: Option<f64>,
     /// Control pseudo-measurements (baseline on other seeds) that calibrate the null
     /// distribution of the improvement (`null.rs`; default 8, 2..=32).
     pub null_seeds: Option<usize>,
@@ -207,6 +211,15 @@ impl DiagnoseOptions {
                 return bad(
                     "step_budget_factor".into(),
                     format!("must be a number >= 1, got {f}"),
+                );
+            }
+        }
+        if let Some(f) = self.discriminate_step_budget_factor {
+            let max = discriminate::MAX_STEP_BUDGET_FACTOR;
+            if !(f.is_finite() && (1.0..=max).contains(&f)) {
+                return bad(
+                    "discriminate_step_budget_factor".into(),
+                    format!("must be a number between 1 and {max}, got {f}"),
                 );
             }
         }
@@ -1615,7 +1628,10 @@ pub fn diagnose(
                 .filter_map(|n| cands.iter().find(|c| c.name() == n))
                 .map(|c| c.trial(model, &c.current()))
                 .collect();
-            discriminating(&ev, &tr, names, ms, &seeds)
+            let factor = opts
+                .discriminate_step_budget_factor
+                .unwrap_or(discriminate::DEFAULT_STEP_BUDGET_FACTOR);
+            discriminating(&ev, &tr, names, ms, &base_stats, &seeds, factor)
         }
         _ => None,
     };
@@ -2056,36 +2072,77 @@ fn with_temperature_law(tr: &[Trial], t_meas: Option<f64>, t_var: Option<f64>) -
         .collect()
 }
 
-/// Simulate two fitted alternatives under other conditions and name the most telling one.
+/// Simulate two fitted alternatives under other conditions and name the most telling one. The
+/// runs have their own step budget, `factor` x the baseline's steps on the measured curve
+/// (`discriminate.rs`): conditions over it by the closed form are dropped unrun, runs over it by
+/// their probe are not run; both are listed with the reason. The step's wall time and runs are
+/// reported in the result, and its runs are added to the progress total when it starts.
 fn discriminating(
     ev: &Evaluator,
     tr: &[Trial],
     names: [String; 2],
     ms: &[Measurement],
+    base_stats: &[ModelStats],
     seeds: &[u64],
+    factor: f64,
 ) -> Option<Discrimination> {
     if tr.len() != 2 {
         return None;
     }
-    let template = ms.iter().find(|m| m.kind == MeasuredKind::Curve)?;
+    let t0 = std::time::Instant::now();
+    let done0 = ev.done.load(Ordering::Relaxed);
+    let (ti, template) = ms
+        .iter()
+        .enumerate()
+        .find(|(_, m)| m.kind == MeasuredKind::Curve)?;
     let noise_rel = rms(&template.sd) / rms(&template.y).max(1e-300);
-    let vars = discriminate::variants(template);
+    let base_steps = base_stats.get(ti).map_or(0, |s| s.steps).max(1);
+    let budget = ((base_steps as f64) * factor).ceil() as u64;
+    let all = discriminate::variants(template);
+    let labels: Vec<String> = all.iter().map(|v| v.0.clone()).collect();
+    let (vars, dropped) = discriminate::within_budget(template, base_steps, all, budget);
+    ev.total
+        .fetch_add(vars.len() * tr.len() * seeds.len(), Ordering::Relaxed);
     // the measured test temperature: the calibration the baseline holds there
     let t_meas = template.plan(&[], 0).map(|p| p.temperature_c).ok();
-    let results: Vec<Result<(ModelStats, ModelStats), String>> = vars
+    let run: Vec<Result<(ModelStats, ModelStats), String>> = vars
         .par_iter()
-        .map(|(_, m)| {
+        .map(|(_, m, _)| {
             let one = std::slice::from_ref(m);
             let t_var = m.plan(&[], 0).map(|p| p.temperature_c).ok();
             let tr = with_temperature_law(tr, t_meas, t_var);
-            let mut s = ev.stats(&tr, one, seeds, ev.budget).into_iter();
+            let mut s = ev.stats(&tr, one, seeds, Some(budget)).into_iter();
             let a = s.next().unwrap_or_else(|| Err("no result".into()))?;
             let b = s.next().unwrap_or_else(|| Err("no result".into()))?;
             Ok((a[0].clone(), b[0].clone()))
         })
         .collect();
-    let labels: Vec<String> = vars.into_iter().map(|v| v.0).collect();
-    discriminate::choose(names, &labels, results, noise_rel)
+    // back in the list's order: the run ones, and the dropped ones with their reason
+    let mut by_label: HashMap<String, Result<(ModelStats, ModelStats), String>> =
+        vars.iter().map(|v| v.0.clone()).zip(run).collect();
+    let results: Vec<Result<(ModelStats, ModelStats), String>> = labels
+        .iter()
+        .map(|l| {
+            by_label.remove(l).unwrap_or_else(|| {
+                Err(dropped
+                    .iter()
+                    .find(|d| &d.0 == l)
+                    .map_or_else(|| "no result".into(), |d| d.2.clone()))
+            })
+        })
+        .collect();
+    let mut d = discriminate::choose(names, &labels, results, noise_rel)?;
+    for c in &mut d.conditions {
+        if let Some(x) = dropped.iter().find(|x| x.0 == c.condition) {
+            c.steps = x.1;
+        }
+    }
+    d.step_budget = budget;
+    d.step_budget_factor = factor;
+    d.dropped = dropped.len();
+    d.simulations = ev.done.load(Ordering::Relaxed) - done0;
+    d.wall_s = t0.elapsed().as_secs_f64();
+    Some(d)
 }
 
 #[cfg(test)]
@@ -2198,6 +2255,103 @@ mod tests {
         }
         let iv = top.fitted[0].interval.as_ref().unwrap();
         assert!(iv.identifiable && iv.lo < 3.0 && iv.hi > 3.0, "{iv:?}");
+    }
+
+    /// The discrimination's own step budget: with the candidates' 4 x the quasi-static test
+    /// (10 x the steps) is dropped, reported with its estimate and never simulated; with the
+    /// default 12 x it runs. The fake's steps are travel / (speed 1e-5 s), as the engine's.
+    #[test]
+    fn discrimination_runs_within_its_own_step_budget() {
+        let ms = data(0.0);
+        // (speed, travel) of every simulation, probes included
+        let runs = Mutex::new(Vec::<(f64, f64)>::new());
+        let sim = |p: &Plan| {
+            runs.lock().unwrap().push((p.speed_mm_s, p.displacement_mm));
+            fake(p)
+        };
+        let ev = Evaluator {
+            simulate: &sim,
+            memo: Mutex::new(HashMap::new()),
+            done: AtomicUsize::new(0),
+            probes: AtomicUsize::new(0),
+            total: AtomicUsize::new(0),
+            budget: None,
+            progress: &|_, _| {},
+        };
+        let seeds = [1u64, 2];
+        let trial = |d: f64| Trial {
+            effects: vec![EffectSpec {
+                name: "edge_debond".into(),
+                params: BTreeMap::from([("length_mm".to_string(), d)]),
+            }],
+            input: None,
+        };
+        let base = Trial {
+            effects: vec![],
+            input: None,
+        };
+        let base_stats = ev
+            .stats(std::slice::from_ref(&base), &ms, &seeds, None)
+            .remove(0)
+            .unwrap();
+        let measured = ms[0].plan(&[], 0).unwrap();
+        // a full run of the quasi-static test: its speed (the slower test's too) and more than
+        // the slower test's 0.3 of the travel
+        let slow = discriminate::QUASI_STATIC_SPEED * measured.speed_mm_s;
+        let quasi_runs = || {
+            runs.lock()
+                .unwrap()
+                .iter()
+                .filter(|(s, x)| (s - slow).abs() < 1e-9 && *x > 0.5 * measured.displacement_mm)
+                .count()
+        };
+        let names = ["edge_debond".to_string(), "other".to_string()];
+        let tr = [trial(1.0), trial(3.0)];
+        runs.lock().unwrap().clear();
+        let d = discriminating(&ev, &tr, names.clone(), &ms, &base_stats, &seeds, 4.0).unwrap();
+        let quasi = |d: &Discrimination| {
+            d.conditions
+                .iter()
+                .find(|c| c.condition.starts_with("a quasi-static test"))
+                .cloned()
+                .unwrap()
+        };
+        let q = quasi(&d);
+        assert!(q.rms_sigma.is_nan(), "{q:?}");
+        assert!(q.note.as_deref().unwrap().contains("not run"), "{q:?}");
+        assert_eq!(q.steps, 10 * base_stats[0].steps);
+        assert_eq!(d.dropped, 1);
+        assert_eq!(d.step_budget, 4 * base_stats[0].steps);
+        assert_eq!(quasi_runs(), 0, "the dropped test was simulated");
+        assert!(d.simulations > 0 && d.wall_s >= 0.0);
+        // the default budget runs it (the fake's response is rate-free: 0 apart, but run)
+        runs.lock().unwrap().clear();
+        let f = discriminate::DEFAULT_STEP_BUDGET_FACTOR;
+        let d = discriminating(&ev, &tr, names, &ms, &base_stats, &seeds, f).unwrap();
+        let q = quasi(&d);
+        assert!(q.rms_sigma.is_finite() && q.note.is_none(), "{q:?}");
+        assert_eq!(d.dropped, 0);
+        // 2 alternatives x 2 seeds (the probes load to a thousandth of the travel)
+        assert_eq!(quasi_runs(), 4);
+    }
+
+    #[test]
+    fn the_discrimination_budget_is_checked_and_named() {
+        for bad in [0.5, 41.0, f64::NAN, f64::INFINITY] {
+            let o = DiagnoseOptions {
+                discriminate_step_budget_factor: Some(bad),
+                ..Default::default()
+            };
+            let e = o.validate(&[]).unwrap_err();
+            assert_eq!(e.0, "discriminate_step_budget_factor", "{bad}: {e:?}");
+        }
+        for ok in [1.0, 12.0, 40.0] {
+            let o = DiagnoseOptions {
+                discriminate_step_budget_factor: Some(ok),
+                ..Default::default()
+            };
+            assert!(o.validate(&[]).is_ok(), "{ok}");
+        }
     }
 
     #[test]

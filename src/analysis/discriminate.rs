@@ -4,18 +4,34 @@
 //! equally well, both are simulated under other conditions derived from a measured curve: another
 //! fragment density (N50 / 2, 2 N50), the other crack layout, a test temperature of 0 or 40 degC,
 //! half or twice the grip speed, a slower test (a tenth of the grip speed over
-//! [`SLOW_TRAVEL`] of the travel, see below), loading to twice the displacement, the other test
-//! (TCT for an MTCT curve and back), and a PVB-only uniaxial tension (UT) of the same material to
-//! [`UT_STRAIN`] (it tells a change of the PVB itself from one at the cracks or the interface).
+//! [`SLOW_TRAVEL`] of the travel), a quasi-static test (a tenth of the grip speed over the whole
+//! travel, see below), loading to twice the displacement, the other test (TCT for an MTCT curve
+//! and back), and a PVB-only uniaxial tension (UT) of the same material to [`UT_STRAIN`] (it
+//! tells a change of the PVB itself from one at the cracks or the interface).
 //!
-//! The slower test is there for a rate effect: a Maxwell branch (`pvb_rate`, tau 0.05 s) adds
+//! The slower tests are there for a rate effect: a Maxwell branch (`pvb_rate`, tau 0.05 s) adds
 //! about g (1 - exp(-T/tau)) tau / T of the calibrated stiffness over a loading time T, so it
-//! fades as T grows past tau, while a stiffer PVB (`temperature`, `pvb.emod_mpa`) does not. A
-//! loading time >> tau would cost >> the measured run's steps (steps = travel / (speed dt)), and
-//! the diagnosis holds every run within its step budget (default 4 x the baseline's steps), so
-//! the test goes to [`SLOW_TRAVEL`] of the travel at a tenth of the speed: 3 x the measured
-//! loading time (0.06 s = 1.2 tau at the paper's 200 mm/s to 4 mm), 3.06 x its steps (the run
-//! goes 2 % past the last point), a margin for a stiffer alternative's smaller time step.
+//! fades as T grows past tau, while a stiffer PVB (`temperature`, `pvb.emod_mpa`) does not. At the
+//! paper's 200 mm/s to 4 mm (T = 0.02 s = 0.4 tau) the branch adds 0.82 g; the slower test
+//! (T = 3 x, 1.2 tau) 0.58 g; the quasi-static one (T = 10 x = 4 tau) 0.25 g.
+//!
+//! **Step budget.** A run's steps are travel / (speed dt), so at the same time step the slower
+//! test costs SLOW_TRAVEL / SLOW_SPEED = 3 x the measured run's steps and the quasi-static one
+//! 1 / QUASI_STATIC_SPEED = 10 x. The fit runs hundreds of trials and holds each to the
+//! candidates' budget (`step_budget_factor`, default 4 x the baseline's steps); the
+//! discrimination runs only the two fitted alternatives, 2 x seeds runs per condition, so it has
+//! its own budget, `discriminate_step_budget_factor` x the baseline's steps on the measured curve
+//! (default [`DEFAULT_STEP_BUDGET_FACTOR`] = 12: the quasi-static test's 10 x plus 20 % for an
+//! alternative's smaller time step; at most [`MAX_STEP_BUDGET_FACTOR`]). A condition over it is
+//! dropped before anything runs (closed form, [`steps_at_measured_dt`]: the measured run's steps x
+//! the ratio of loading times), and a run whose probe finds a smaller time step is dropped by the
+//! probe (`diagnose.rs`); both are listed with the reason and no separation. Bound on the cost:
+//! 2 x seeds runs per condition, each at most the budget, so at most
+//! 2 seeds sum_j min(r_j, F) measured-run equivalents, r_j a condition's loading-time ratio and F
+//! the factor (the default list on an MTCT curve: r = 1 x 6, 0.5, 2, 2, 3, 10 and the other
+//! tests; about 26 + the other tests, 60 of it the quasi-static test at 3 seeds). The diagnosis
+//! reports the step's wall time, runs and budget (`Discrimination`).
+//!
 //! Under each condition j the expected uncertainty of a new measurement of
 //! the difference is sigma_j = sqrt((e rms(y_a))^2 + sd_a,j^2 + sd_b,j^2), with e the relative
 //! noise of the measured curve and sd_a, sd_b the ensembles' spreads, and the separation is the rms
@@ -37,9 +53,18 @@ const UT_STRAIN: f64 = 0.4;
 /// Grip speed of the slower test as a fraction of the measured one (module header).
 const SLOW_SPEED: f64 = 0.1;
 /// Part of the measured travel the slower test goes to: its loading time is SLOW_TRAVEL /
-/// SLOW_SPEED = 3 x the measured one, its steps about as many times, under the diagnosis's default
-/// step budget of 4 x (module header).
+/// SLOW_SPEED = 3 x the measured one, its steps about as many times, within even the candidates'
+/// default step budget of 4 x (module header).
 pub const SLOW_TRAVEL: f64 = 0.3;
+/// Grip speed of the quasi-static test as a fraction of the measured one, over the whole travel:
+/// 10 x the loading time and the steps (4 tau of `pvb_rate` at the paper's 200 mm/s to 4 mm).
+pub const QUASI_STATIC_SPEED: f64 = 0.1;
+/// Default step budget of a discriminating run, as a multiple of the baseline's steps on the
+/// measured curve: the quasi-static test's 10 x plus 20 % for an alternative's smaller time step.
+pub const DEFAULT_STEP_BUDGET_FACTOR: f64 = 12.0;
+/// Largest allowed discrimination step budget factor: one discriminating run costs at most 40
+/// measured runs, so the step stays within about 2 x seeds x 40 x (conditions) measured runs.
+pub const MAX_STEP_BUDGET_FACTOR: f64 = 40.0;
 
 /// Separation of two alternatives under one condition.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
@@ -52,6 +77,10 @@ pub struct ConditionSeparation {
     #[serde(deserialize_with = "crate::analysis::stats::f64_or_nan")]
     #[schema(nullable)] // NaN is written as null
     pub max_sigma: f64,
+    /// Steps of one run under this condition: the larger of the two alternatives' runs when run,
+    /// else the closed-form estimate at the measured run's time step (0 when unknown).
+    #[serde(default)]
+    pub steps: u64,
     pub note: Option<String>,
 }
 
@@ -70,6 +99,21 @@ pub struct Discrimination {
     pub measured_separation_sigma: f64,
     pub conditions: Vec<ConditionSeparation>,
     pub words: String,
+    /// Step budget of a discriminating run (its own, module header) and its factor over the
+    /// baseline's steps on the measured curve.
+    #[serde(default)]
+    pub step_budget: u64,
+    #[serde(default)]
+    pub step_budget_factor: f64,
+    /// Conditions dropped before running (over the budget by the closed form).
+    #[serde(default)]
+    pub dropped: usize,
+    /// Simulations the step ran (cache hits included) and its wall time (s): the cost the
+    /// discrimination adds to the diagnosis.
+    #[serde(default)]
+    pub simulations: usize,
+    #[serde(default)]
+    pub wall_s: f64,
 }
 
 fn curve_template(
@@ -117,6 +161,7 @@ pub fn variants(m: &Measurement) -> Vec<(String, Measurement)> {
         }
     }
     out.extend(slower_test(m, &plan, last));
+    out.extend(quasi_static_test(m, &plan, last));
     if m.x_name == "displacement_mm" && plan.test != crate::input::TestKind::Ut {
         out.extend(other_test(m, &plan, last));
     }
@@ -231,6 +276,77 @@ fn slower_test(
     })
 }
 
+/// The quasi-static test (module header): [`QUASI_STATIC_SPEED`] of the grip speed over the whole
+/// measured travel (a set `displacement_mm` kept, so the loading time is exactly 10 x), if it
+/// plans.
+fn quasi_static_test(
+    m: &Measurement,
+    plan: &crate::input::Plan,
+    last: f64,
+) -> Option<(String, Measurement)> {
+    let mut c2 = m.conditions.clone();
+    let s = plan.speed_mm_s * QUASI_STATIC_SPEED;
+    c2.insert("speed_mm_s".into(), Value::from(s));
+    let unit = if m.x_name == "strain" { "" } else { " mm" };
+    let t = curve_template(m, c2, last);
+    t.plan(&[], 0).is_ok().then(|| {
+        (
+            format!(
+                "a quasi-static test (grip speed {s} mm/s, a tenth, over the whole travel) to {last:.3}{unit}"
+            ),
+            t,
+        )
+    })
+}
+
+/// Steps a run of `variant` would take at the time step of the measured run of `measured`, which
+/// took `measured_steps`: steps = travel / (speed dt), so the measured steps times the ratio of
+/// loading times (travel / speed). None when either does not plan, or when the variant is another
+/// test (a PVB-only UT or a TCT has its own particles and time step: its probe decides).
+pub fn steps_at_measured_dt(
+    measured: &Measurement,
+    measured_steps: u64,
+    variant: &Measurement,
+) -> Option<u64> {
+    let (p, q) = (measured.plan(&[], 0).ok()?, variant.plan(&[], 0).ok()?);
+    if p.test != q.test {
+        return None;
+    }
+    let time = |p: &crate::input::Plan| p.displacement_mm / p.speed_mm_s;
+    let r = time(&q) / time(&p);
+    r.is_finite()
+        .then(|| (measured_steps.max(1) as f64 * r).ceil() as u64)
+}
+
+/// A condition to simulate: its label, its measurement template, its closed-form steps.
+pub type Variant = (String, Measurement, u64);
+
+/// The conditions a discrimination can afford: `vars` split into those whose closed-form steps
+/// ([`steps_at_measured_dt`]) are within `budget` (with the estimate, 0 when unknown: the probe
+/// decides) and the dropped ones with their estimate and the reason (they are reported, not run).
+pub fn within_budget(
+    measured: &Measurement,
+    measured_steps: u64,
+    vars: Vec<(String, Measurement)>,
+    budget: u64,
+) -> (Vec<Variant>, Vec<(String, u64, String)>) {
+    let mut keep = vec![];
+    let mut dropped = vec![];
+    for (label, v) in vars {
+        match steps_at_measured_dt(measured, measured_steps, &v) {
+            Some(n) if n > budget => dropped.push((
+                label,
+                n,
+                format!(
+                    "over the discrimination step budget: about {n} steps at the measured run's time step, the budget is {budget}; not run"
+                ),
+            )),
+            n => keep.push((label, v, n.unwrap_or(0))),
+        }
+    }
+    (keep, dropped)
+}
+
 /// The same material in the other crack test (TCT for MTCT and back), if it plans.
 fn other_test(
     m: &Measurement,
@@ -284,6 +400,7 @@ pub fn separation(a: &ModelStats, b: &ModelStats, noise_rel: f64) -> (f64, f64) 
 
 /// Pick the most discriminating condition. `results[k]` are the two alternatives' predictions
 /// under `labels[k]` (or the reason they could not be made); the first label is the measured one.
+/// The cost fields (budget, dropped, simulations, wall time) are left for the caller to fill.
 pub fn choose(
     between: [String; 2],
     labels: &[String],
@@ -299,6 +416,7 @@ pub fn choose(
                     condition: label.clone(),
                     rms_sigma: rms,
                     max_sigma: max,
+                    steps: a.steps.max(b.steps),
                     note: None,
                 });
             }
@@ -306,6 +424,7 @@ pub fn choose(
                 condition: label.clone(),
                 rms_sigma: f64::NAN,
                 max_sigma: f64::NAN,
+                steps: 0,
                 note: Some(e),
             }),
         }
@@ -328,6 +447,11 @@ pub fn choose(
         measured_separation_sigma: measured,
         conditions: conds,
         words,
+        step_budget: 0,
+        step_budget_factor: f64::NAN,
+        dropped: 0,
+        simulations: 0,
+        wall_s: 0.0,
     })
 }
 
@@ -375,6 +499,84 @@ mod tests {
             assert!((slow.x.last().unwrap() - SLOW_TRAVEL * last).abs() < 1e-12);
             assert!(p.displacement_mm >= SLOW_TRAVEL * last);
         }
+    }
+
+    #[test]
+    fn the_quasi_static_test_loads_ten_times_longer_over_the_whole_travel() {
+        use crate::analysis::measurement::test_curve;
+        use serde_json::json;
+        for cond in [
+            json!({"test": "mtct", "n50": 10, "displacement_mm": 1.5}),
+            json!({"test": "mtct", "n50": 10}),
+        ] {
+            let m = test_curve("m", &cond);
+            let measured = m.plan(&[], 0).unwrap();
+            let vars = variants(&m);
+            let (label, q) = vars
+                .iter()
+                .find(|(l, _)| l.starts_with("a quasi-static test"))
+                .expect("a quasi-static test is proposed");
+            let p = q.plan(&[], 0).unwrap();
+            assert!(
+                (p.speed_mm_s - QUASI_STATIC_SPEED * measured.speed_mm_s).abs() < 1e-9,
+                "{label}"
+            );
+            let last = m.x.last().copied().unwrap();
+            assert_eq!(q.x.last().copied(), Some(last), "the whole travel");
+            // the same travel (2 % past the last point, or the set displacement) at a tenth
+            assert!((p.displacement_mm - measured.displacement_mm).abs() < 1e-12);
+            let time = |p: &crate::input::Plan| p.displacement_mm / p.speed_mm_s;
+            let ratio = time(&p) / time(&measured);
+            assert!((ratio - 10.0).abs() < 1e-9, "{label}: {ratio}");
+            assert!(ratio > 4.0, "over the candidates' default budget");
+            assert!(ratio < DEFAULT_STEP_BUDGET_FACTOR, "within its own");
+        }
+    }
+
+    #[test]
+    fn steps_scale_with_the_loading_time_and_over_budget_conditions_are_dropped() {
+        use crate::analysis::measurement::test_curve;
+        use serde_json::json;
+        // no set displacement: every curve variant goes 2 % past its last point
+        let m = test_curve("m", &json!({"test": "mtct", "n50": 10}));
+        let vars = variants(&m);
+        let steps = |prefix: &str| {
+            let v = &vars.iter().find(|(l, _)| l.starts_with(prefix)).unwrap().1;
+            steps_at_measured_dt(&m, 1000, v).unwrap()
+        };
+        // steps = travel / (speed dt): 1 / speed at the same travel, the travel at the same speed
+        assert_eq!(steps("the measured conditions"), 1000);
+        assert_eq!(steps("grip speed 100 mm/s"), 2000);
+        assert_eq!(steps("grip speed 400 mm/s"), 500);
+        assert_eq!(steps("loading to 3.000 mm"), 2000);
+        assert_eq!(steps("a slower test"), 3000);
+        assert_eq!(steps("a quasi-static test"), 10000);
+        // another test has its own time step: no closed form, its probe decides
+        for other in ["a PVB-only", "a TCT"] {
+            let v = &vars.iter().find(|(l, _)| l.starts_with(other)).unwrap().1;
+            assert_eq!(steps_at_measured_dt(&m, 1000, v), None, "{other}");
+        }
+        // the candidates' default 4 x: the quasi-static test is dropped with its estimate, unrun
+        let n = vars.len();
+        let (keep, dropped) = within_budget(&m, 1000, vars.clone(), 4000);
+        assert_eq!(keep.len() + dropped.len(), n);
+        assert_eq!(dropped.len(), 1, "{dropped:?}");
+        let (label, est, why) = &dropped[0];
+        assert!(label.starts_with("a quasi-static test"), "{label}");
+        assert_eq!(*est, 10000);
+        assert!(
+            why.contains("budget is 4000") && why.contains("not run"),
+            "{why}"
+        );
+        assert!(keep.iter().all(|k| k.2 <= 4000));
+        // the discrimination's default 12 x keeps it; a budget of 1 x keeps only the conditions
+        // no longer than the measured run (same speed and travel, or faster)
+        let (keep, dropped) = within_budget(&m, 1000, vars.clone(), 12000);
+        assert_eq!((keep.len(), dropped.len()), (n, 0));
+        let (keep, _) = within_budget(&m, 1000, vars, 1000);
+        assert!(keep.iter().all(|k| k.2 <= 1000));
+        assert!(keep.iter().any(|k| k.0 == "grip speed 400 mm/s"));
+        assert!(!keep.iter().any(|k| k.0.starts_with("a slower test")));
     }
 
     #[test]

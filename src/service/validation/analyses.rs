@@ -72,6 +72,8 @@ pub struct DiagnosisRequest {
     #[serde(default)]
     pub discriminate: Option<bool>,
     #[serde(default)]
+    pub discriminate_step_budget_factor: Option<f64>,
+    #[serde(default)]
     pub null_seeds: Option<usize>,
 }
 
@@ -247,6 +249,7 @@ pub async fn post_diagnosis(
             step_budget_factor: req.step_budget_factor,
             false_alarm: req.false_alarm,
             discriminate: req.discriminate,
+            discriminate_step_budget_factor: req.discriminate_step_budget_factor,
             null_seeds: req.null_seeds,
         };
         options
