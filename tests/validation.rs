@@ -279,7 +279,8 @@ fn case_third_effect(check: &mut impl FnMut(bool, String)) {
 
 /// The search options of the confusable-pair and false-alarm cases: the shared ones, with the
 /// null's control count from `FRAGLAM_NULL_SEEDS` when set (to measure what more controls buy;
-/// default 8).
+/// default 8) and the discrimination's step budget factor from `FRAGLAM_DISCRIMINATE_BUDGET`
+/// (to measure what its own budget costs; default 12, 4 drops the quasi-static test).
 fn null_options() -> fraglam::analysis::diagnose::DiagnoseOptions {
     let mut o = options();
     if let Some(j) = std::env::var("FRAGLAM_NULL_SEEDS")
@@ -287,6 +288,12 @@ fn null_options() -> fraglam::analysis::diagnose::DiagnoseOptions {
         .and_then(|v| v.parse().ok())
     {
         o.null_seeds = Some(j);
+    }
+    if let Some(f) = std::env::var("FRAGLAM_DISCRIMINATE_BUDGET")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        o.discriminate_step_budget_factor = Some(f);
     }
     o
 }
