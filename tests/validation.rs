@@ -1044,6 +1044,20 @@ async fn study_ensemble_is_checked_stored_and_used() {
     .await;
     assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
     assert_eq!(v["error"]["field"], "null_seeds", "{v}");
+    // the discrimination's own step budget: 1..=40 x the baseline's steps
+    for bad in [json!(0.5), json!(41)] {
+        let (s, v) = post(
+            &a,
+            "/api/diagnoses",
+            json!({"study_id": sid, "model_id": model_id, "discriminate_step_budget_factor": bad}),
+        )
+        .await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+        assert_eq!(
+            v["error"]["field"], "discriminate_step_budget_factor",
+            "{v}"
+        );
+    }
     let (_, study) = call(&a, "GET", &format!("/api/studies/{sid}"), None).await;
     assert_eq!(study["diagnoses"].as_array().unwrap().len(), 0, "{study}");
     assert_eq!(

@@ -29,8 +29,8 @@
 //! 2 x seeds runs per condition, each at most the budget, so at most
 //! 2 seeds sum_j min(r_j, F) measured-run equivalents, r_j a condition's loading-time ratio and F
 //! the factor (the default list on an MTCT curve: r = 1 x 6, 0.5, 2, 2, 3, 10 and the other
-//! tests; about 26 + the other tests, 60 of it the quasi-static test at 3 seeds). The diagnosis
-//! reports the step's wall time, runs and budget (`Discrimination`).
+//! tests; about 24 + the other tests per alternative and seed, 10 of it the quasi-static test).
+//! The diagnosis reports the step's wall time, runs and budget (`Discrimination`).
 //!
 //! Under each condition j the expected uncertainty of a new measurement of
 //! the difference is sigma_j = sqrt((e rms(y_a))^2 + sd_a,j^2 + sd_b,j^2), with e the relative
