@@ -183,7 +183,8 @@ fn names(d: &Diagnosis, name: &str) -> bool {
 }
 
 /// The whole loop on other specimens (two controls, three hidden effects, one of them near the
-/// detection limit, and two changes outside both registries); every case's outcome is printed
+/// detection limit, a fourth with a UT curve, two changes outside both registries, and a
+/// confusable pair with its discriminating measurement); every case's outcome is printed
 /// (the README table).
 #[test]
 fn validation_loop_on_other_specimens() {
@@ -217,6 +218,9 @@ fn validation_loop_on_other_specimens() {
     case_third_effect(&mut check);
     case_offset(&mut check);
     case_unequal(&mut check);
+    // the confusable pair of two effects above the detection limit, with its discriminating
+    // measurement simulated (about 1-3 min on 2 cores)
+    case_confusable_rate(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
     assert!(fails.is_empty(), "{}", fails.join("\n"));
 }
@@ -663,8 +667,8 @@ fn case_offset(check: &mut impl FnMut(bool, String)) {
 }
 
 /// The cases too slow for CI or that do not pass yet (README, Validation loop: the table and the
-/// shortfalls): the confusable pairs pass (the 23 degC one with 32 controls, at the detection
-/// limit; each took ~16 min under load 10-19); the wrong input passes at half the PVB radius
+/// shortfalls): the confusable pair at the detection limit passes (23 degC, with 32 controls;
+/// ~16 min under load 10-19; the pair above the limit is in the CI test); the wrong input passes at half the PVB radius
 /// (5-7 min at load 2-4, 14-25 min under load 5-13, 2026-12-25). Run with `--ignored`.
 #[test]
 #[ignore = "shortfalls at coarse resolution, see README Validation loop"]
@@ -677,7 +681,6 @@ fn validation_loop_harder_cases() {
         }
     };
     case_confusable(&mut check);
-    case_confusable_rate(&mut check);
     case_wrong_input(&mut check);
     case_wrong_input_mtct_only(&mut check);
     eprintln!("all cases in {:.0} s", t0.elapsed().as_secs_f64());
