@@ -112,20 +112,25 @@ fn blocks_avx2<A, F, O>(
     let n = core.len().min(ext.len()).min(state.len());
     let (core, ext, state) = (&core[..n], &mut ext[..n], &mut state[..n]);
     let mut lanes: [bond_simd::Lanes; GROUPS] = Default::default();
-    let mut b0 = 0;
-    while b0 < n {
+    for b0 in (0..n).step_by(BLOCK) {
         let b1 = (b0 + BLOCK).min(n);
         let groups = (b1 - b0).div_ceil(4);
+        // each group's records from its first bond to the block's end: `four` takes the
+        // first four (none of a short group), without a slice end of its own to compute
         for (g, l) in lanes[..groups].iter_mut().enumerate() {
-            let (a, z) = (b0 + 4 * g, (b0 + 4 * g + 4).min(b1));
-            four(&core[a..z], &ext[a..z], &state[a..z], l);
+            let a = b0 + 4 * g;
+            four(&core[a..b1], &ext[a..b1], &state[a..b1], l);
         }
         for (g, l) in lanes[..groups].iter().enumerate() {
-            let (a, z) = (b0 + 4 * g, (b0 + 4 * g + 4).min(b1));
-            let (cs, es, ss) = (&core[a..z], &mut ext[a..z], &mut state[a..z]);
+            let a = b0 + 4 * g;
             if l.done == 0xF {
-                // the common case: four lanes from the vector, no per-lane test
-                let (cs, es) = (&cs[..4], &mut es[..4]);
+                // the common case: four lanes from the vector (so a full group), no per-lane test
+                let (Some(cs), Some(es)) = (
+                    core[a..].first_chunk::<4>(),
+                    ext[a..].first_chunk_mut::<4>(),
+                ) else {
+                    continue;
+                };
                 for k in 0..4 {
                     let c = &cs[k];
                     es[k].fs = l.fs[k];
@@ -134,6 +139,8 @@ fn blocks_avx2<A, F, O>(
                 }
                 continue;
             }
+            let z = (a + 4).min(b1);
+            let (cs, es, ss) = (&core[a..z], &mut ext[a..z], &mut state[a..z]);
             for (k, ((c, e), st)) in cs.iter().zip(es.iter_mut()).zip(ss.iter_mut()).enumerate() {
                 let (i, j) = (c.i as usize, c.j as usize);
                 if l.done & (1 << k) != 0 {
@@ -145,7 +152,6 @@ fn blocks_avx2<A, F, O>(
                 }
             }
         }
-        b0 = b1;
     }
 }
 

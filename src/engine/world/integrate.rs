@@ -253,17 +253,26 @@ impl<'a> Advance<'a> {
         match self.kind[k] {
             Kinematics::Dynamic => {
                 // undamped (the strip): F itself, without reading the reference velocity
-                let fxd = if alpha == 0.0 {
-                    fx[k]
-                } else {
-                    damped(fx[k], vx[k] - self.vref[k], alpha)
+                // (`damped` with alpha 0 is F bit for bit: `integrate_simd::four`)
+                let undamped = alpha == 0.0;
+                let fxd = match undamped {
+                    true => fx[k],
+                    false => damped(fx[k], vx[k] - self.vref[k], alpha),
+                };
+                let fyd = match undamped {
+                    true => fy[k],
+                    false => damped(fy[k], vy[k], alpha),
                 };
                 vx[k] += fxd * inv_m[k] * dt;
-                vy[k] += damped(fy[k], vy[k], alpha) * inv_m[k] * dt;
+                vy[k] += fyd * inv_m[k] * dt;
                 x[k] += vx[k] * dt;
                 y[k] += vy[k] * dt;
                 if self.torques {
-                    w[k] += damped(tq[k], w[k], alpha) * inv_i[k] * dt;
+                    let tqd = match undamped {
+                        true => tq[k],
+                        false => damped(tq[k], w[k], alpha),
+                    };
+                    w[k] += tqd * inv_i[k] * dt;
                     th[k] += w[k] * dt;
                 }
             }
@@ -306,6 +315,7 @@ impl<'a> Advance<'a> {
             self.uniform(),
             "every array of the step has the particle count"
         );
+        let damped = self.alpha != 0.0;
         let mut moved = false;
         for k0 in (0..n).step_by(4) {
             let k1 = (k0 + 4).min(n);
@@ -317,7 +327,12 @@ impl<'a> Advance<'a> {
             };
             if all_free {
                 // SAFETY: k0 + 4 <= n (a full group) and every array has n elements (`uniform`)
-                moved |= unsafe { super::integrate_simd::four(self, k0) };
+                moved |= unsafe {
+                    match damped {
+                        true => super::integrate_simd::four::<true>(self, k0),
+                        false => super::integrate_simd::four::<false>(self, k0),
+                    }
+                };
             } else if !kinds.iter().all(|&c| c == Kinematics::Member) {
                 for k in k0..k1 {
                     moved |= self.one(k, grips);

@@ -48,11 +48,16 @@ unsafe fn st(a: &mut [f64], k: usize, v: __m256d) {
 }
 
 /// Advance the four free (`Kinematics::Dynamic`) particles k..k + 4 and clear their forces;
-/// returns whether one strayed more than half the skin.
+/// returns whether one strayed more than half the skin. `DAMPED` false is the undamped world
+/// (alpha = 0, the strip): F itself instead of F (1 - 0 sign(F v)), which is F bit for bit
+/// (0 sign is +-0 or 0, 1 - +-0 is 1, F 1 is F), without the sign test or the reference
+/// velocity. Inlined into the caller's loop (`Advance::all_avx2`): a call per group cost more
+/// than a third of the integration.
 ///
 /// SAFETY: every array of `a` has at least k + 4 elements.
 #[target_feature(enable = "avx2")]
-pub(super) unsafe fn four(a: &mut Advance, k: usize) -> bool {
+#[inline]
+pub(super) unsafe fn four<const DAMPED: bool>(a: &mut Advance, k: usize) -> bool {
     // SAFETY (every `ld` and `st` of the block): the caller's contract
     unsafe {
         let dt = _mm256_set1_pd(a.dt);
@@ -60,14 +65,16 @@ pub(super) unsafe fn four(a: &mut Advance, k: usize) -> bool {
         let inv_m = ld(a.inv_m, k);
         let (fx, mut vx) = (ld(a.fx, k), ld(a.vx, k));
         // undamped (the strip): F itself, without reading the reference velocity
-        let fxd = if a.alpha == 0.0 {
-            fx
-        } else {
-            damped(fx, _mm256_sub_pd(vx, ld(a.vref, k)), alpha)
+        let fxd = match DAMPED {
+            false => fx,
+            true => damped(fx, _mm256_sub_pd(vx, ld(a.vref, k)), alpha),
         };
         vx = _mm256_add_pd(vx, _mm256_mul_pd(_mm256_mul_pd(fxd, inv_m), dt));
         let vy = ld(a.vy, k);
-        let fyd = damped(ld(a.fy, k), vy, alpha);
+        let fyd = match DAMPED {
+            false => ld(a.fy, k),
+            true => damped(ld(a.fy, k), vy, alpha),
+        };
         let vy = _mm256_add_pd(vy, _mm256_mul_pd(_mm256_mul_pd(fyd, inv_m), dt));
         let x = _mm256_add_pd(ld(a.x, k), _mm256_mul_pd(vx, dt));
         let y = _mm256_add_pd(ld(a.y, k), _mm256_mul_pd(vy, dt));
@@ -78,7 +85,10 @@ pub(super) unsafe fn four(a: &mut Advance, k: usize) -> bool {
         let zero = _mm256_setzero_pd();
         if a.torques {
             let w = ld(a.w, k);
-            let tqd = damped(ld(a.tq, k), w, alpha);
+            let tqd = match DAMPED {
+                false => ld(a.tq, k),
+                true => damped(ld(a.tq, k), w, alpha),
+            };
             let w = _mm256_add_pd(w, _mm256_mul_pd(_mm256_mul_pd(tqd, ld(a.inv_i, k)), dt));
             let th = _mm256_add_pd(ld(a.th, k), _mm256_mul_pd(w, dt));
             st(a.w, k, w);
