@@ -141,16 +141,37 @@ fn blocks_avx2<A, F, O>(
             }
             let z = (a + 4).min(b1);
             let (cs, es, ss) = (&core[a..z], &mut ext[a..z], &mut state[a..z]);
-            for (k, ((c, e), st)) in cs.iter().zip(es.iter_mut()).zip(ss.iter_mut()).enumerate() {
-                let (i, j) = (c.i as usize, c.j as usize);
-                if l.done & (1 << k) != 0 {
-                    e.fs = l.fs[k];
-                    acc.add(p, i, j, l.fxj[k], l.fyj[k], l.tqj[k], l.tqi[k]);
-                } else if active(*st) {
-                    let g = Centre::of(p, i, j);
-                    one(p, acc, out, c, e, st, &g);
-                }
-            }
+            partial_group(p, acc, out, (cs, es, ss), l, &active, &mut one);
+        }
+    }
+}
+
+/// The scatter of a group that the vector did not do in full (a bond broken, at its peak or
+/// failing, or a short group at the end), lane by lane in bond order: the vector's result where
+/// its bit is set, else the scalar law for the bonds that take part (`active`). Out of line:
+/// kept in the loop of `blocks_avx2`, its registers (the particle arrays `one` reads, the law's
+/// constants) spilled the full groups' loop state to the stack.
+#[inline(never)]
+fn partial_group<A, O>(
+    p: &mut Split,
+    acc: &mut RunAcc,
+    out: &mut Broken,
+    (cs, es, ss): Records,
+    l: &bond_simd::Lanes,
+    active: &A,
+    one: &mut O,
+) where
+    A: Fn(u8) -> bool,
+    O: FnMut(&mut Split, &mut RunAcc, &mut Broken, &BondCore, &mut BondExt, &mut u8, &Centre),
+{
+    for (k, ((c, e), st)) in cs.iter().zip(es.iter_mut()).zip(ss.iter_mut()).enumerate() {
+        let (i, j) = (c.i as usize, c.j as usize);
+        if l.done & (1 << k) != 0 {
+            e.fs = l.fs[k];
+            acc.add(p, i, j, l.fxj[k], l.fyj[k], l.tqj[k], l.tqi[k]);
+        } else if active(*st) {
+            let g = Centre::of(p, i, j);
+            one(p, acc, out, c, e, st, &g);
         }
     }
 }
