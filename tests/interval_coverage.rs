@@ -21,6 +21,7 @@
 use fraglam::analysis::bounds::{self, Neutral};
 use fraglam::analysis::diagnose::{diagnose, Diagnosis};
 use fraglam::analysis::measurement::Measurement;
+use fraglam::analysis::stats;
 use serde_json::{json, Value};
 use std::time::Instant;
 
@@ -51,23 +52,11 @@ fn study(truth: &Value, seed: u64, with_ut: bool) -> Vec<Measurement> {
     ms
 }
 
-/// Smallest count c of n with P(X < c | n, p) >= 0.05: fewer covering than c rejects coverage p.
+/// Smallest count c of n with P(X <= c | n, p) >= 0.05: fewer covering than c rejects coverage p.
 fn binomial_floor(n: u64, p: f64) -> u64 {
-    let pmf = |k: u64| -> f64 {
-        let mut c = 1.0;
-        for i in 0..k {
-            c *= (n - i) as f64 / (i + 1) as f64;
-        }
-        c * p.powi(k as i32) * (1.0 - p).powi((n - k) as i32)
-    };
-    let mut below = 0.0;
-    for c in 0..=n {
-        if below + pmf(c) >= 0.05 {
-            return c;
-        }
-        below += pmf(c);
-    }
-    n
+    (0..=n)
+        .find(|&c| stats::binomial_cdf(c, n, p) >= 0.05)
+        .unwrap_or(n)
 }
 
 #[test]

@@ -21,6 +21,7 @@ use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use fraglam::analysis::diagnose::{diagnose, CandidateResult, Diagnosis};
 use fraglam::analysis::measurement::Measurement;
+use fraglam::analysis::stats::clopper_pearson;
 use fraglam::analysis::verdict::VerdictKind;
 use fraglam::input::parse_spec;
 use fraglam::service::{app, worker, AppState, ServiceOptions};
@@ -779,83 +780,6 @@ fn false_alarm_rate_on_controls() {
         alarms.len(),
         alarms.join("\n")
     );
-}
-
-/// P(X <= x) for X ~ Binomial(n, p), summed in logs (n up to a few thousand).
-fn binomial_cdf(x: u64, n: u64, p: f64) -> f64 {
-    if p <= 0.0 {
-        return 1.0;
-    }
-    if p >= 1.0 {
-        return if x >= n { 1.0 } else { 0.0 };
-    }
-    let (lp, lq) = (p.ln(), (1.0 - p).ln());
-    let mut log_choose = 0.0; // ln C(n, 0)
-    let mut sum = 0.0;
-    for k in 0..=x.min(n) {
-        if k > 0 {
-            log_choose += ((n - k + 1) as f64).ln() - (k as f64).ln();
-        }
-        sum += (log_choose + k as f64 * lp + (n - k) as f64 * lq).exp();
-    }
-    sum.min(1.0)
-}
-
-/// Exact (Clopper-Pearson 1934) two-sided 1 - alpha interval for x successes in n trials: the
-/// lower end solves P(X >= x; p) = alpha / 2 (0 for x = 0), the upper P(X <= x; p) = alpha / 2 (1
-/// for x = n); both by bisection, since the tail probabilities are monotone in p.
-fn clopper_pearson(x: u64, n: u64, alpha: f64) -> (f64, f64) {
-    let solve = |f: &dyn Fn(f64) -> f64| -> f64 {
-        // f increasing in p, root of f(p) = 0 in (0, 1)
-        let (mut a, mut b) = (0.0f64, 1.0f64);
-        for _ in 0..200 {
-            let m = 0.5 * (a + b);
-            if f(m) < 0.0 {
-                a = m;
-            } else {
-                b = m;
-            }
-        }
-        0.5 * (a + b)
-    };
-    let lo = if x == 0 {
-        0.0
-    } else {
-        // P(X >= x; p) = 1 - P(X <= x - 1; p), increasing in p
-        solve(&|p| 1.0 - binomial_cdf(x - 1, n, p) - alpha / 2.0)
-    };
-    let hi = if x >= n {
-        1.0
-    } else {
-        // P(X <= x; p) decreasing in p
-        solve(&|p| alpha / 2.0 - binomial_cdf(x, n, p))
-    };
-    (lo, hi)
-}
-
-#[test]
-fn clopper_pearson_matches_the_tables() {
-    // 0 of n: upper end 1 - (alpha/2)^(1/n) in closed form
-    let (lo, hi) = clopper_pearson(0, 20, 0.05);
-    assert_eq!(lo, 0.0);
-    assert!(
-        (hi - (1.0 - 0.025f64.powf(1.0 / 20.0))).abs() < 1e-9,
-        "{hi}"
-    );
-    // n of n mirrors it
-    let (lo, hi) = clopper_pearson(20, 20, 0.05);
-    assert!((lo - 0.025f64.powf(1.0 / 20.0)).abs() < 1e-9 && hi == 1.0);
-    // 1 of 20: the lower end 1 - 0.975^(1/20) = 0.0012651 in closed form, the upper 0.24873
-    // (R binom.test(1, 20)$conf.int)
-    let (lo, hi) = clopper_pearson(1, 20, 0.05);
-    assert!(
-        (lo - (1.0 - 0.975f64.powf(1.0 / 20.0))).abs() < 1e-9,
-        "{lo}"
-    );
-    assert!((hi - 0.248_73).abs() < 1e-4, "{hi}");
-    // 5 of 10 is symmetric about 1/2
-    let (lo, hi) = clopper_pearson(5, 10, 0.05);
-    assert!((lo + hi - 1.0).abs() < 1e-9);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -12,7 +12,9 @@
 //!
 //! Distributions: the regularised incomplete gamma P(a, x) (series / continued fraction) gives the
 //! chi-square CDF, the regularised incomplete beta I_x(a, b) (Lentz continued fraction) the F CDF,
-//! both as in Press et al., Numerical Recipes (3rd ed.) sections 6.2 and 6.4.
+//! both as in Press et al., Numerical Recipes (3rd ed.) sections 6.2 and 6.4. The binomial CDF is
+//! the same beta, P(X <= k; n, p) = I_{1-p}(n - k, k + 1) (NR 6.4.12), and the exact
+//! (Clopper-Pearson 1934) interval of a proportion inverts its two tails.
 
 /// Deserialize an f64 that JSON may hold as null (serde_json writes NaN and infinities as null):
 /// null reads back as NaN, so a stored result round-trips.
@@ -208,6 +210,48 @@ pub fn quantile(p: f64, cdf: impl Fn(f64) -> f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// P(X <= k) for X ~ Binomial(n, p): I_{1-p}(n - k, k + 1) (module header).
+pub fn binomial_cdf(k: u64, n: u64, p: f64) -> f64 {
+    if k >= n || p <= 0.0 {
+        return 1.0;
+    }
+    if p >= 1.0 {
+        return 0.0;
+    }
+    beta_i((n - k) as f64, (k + 1) as f64, 1.0 - p)
+}
+
+/// Exact (Clopper-Pearson) two-sided 1 - alpha interval for x successes in n trials: the lower
+/// end solves P(X >= x; p) = alpha / 2 (0 for x = 0), the upper P(X <= x; p) = alpha / 2 (1 for
+/// x = n); both by bisection on (0, 1), since the tails are monotone in p.
+pub fn clopper_pearson(x: u64, n: u64, alpha: f64) -> (f64, f64) {
+    // root in (0, 1) of an increasing f
+    let solve = |f: &dyn Fn(f64) -> f64| -> f64 {
+        let (mut a, mut b) = (0.0f64, 1.0f64);
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if f(m) < 0.0 {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    };
+    let lo = match x {
+        0 => 0.0,
+        // P(X >= x; p) = 1 - P(X <= x - 1; p), increasing in p
+        _ => solve(&|p| 1.0 - binomial_cdf(x - 1, n, p) - alpha / 2.0),
+    };
+    let hi = if x >= n {
+        1.0
+    } else {
+        // P(X <= x; p), decreasing in p
+        solve(&|p| alpha / 2.0 - binomial_cdf(x, n, p))
+    };
+    (lo, hi)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -246,5 +290,49 @@ mod tests {
         let rho = lag1_autocorrelation(&ar);
         assert!((rho - 0.8).abs() < 0.03, "{rho}");
         assert!(sample_sd(&[1.0, 2.0, 3.0]) == 1.0);
+    }
+
+    #[test]
+    fn binomial_cdf_is_the_summed_pmf() {
+        for (n, p) in [(12u64, 0.95f64), (20, 0.05), (7, 0.5)] {
+            let mut pmf_sum = 0.0;
+            let mut c = 1.0; // C(n, k)
+            for k in 0..=n {
+                if k > 0 {
+                    c *= (n - k + 1) as f64 / k as f64;
+                }
+                pmf_sum += c * p.powi(k as i32) * (1.0 - p).powi((n - k) as i32);
+                let got = binomial_cdf(k, n, p);
+                assert!(
+                    (got - pmf_sum).abs() < 1e-12,
+                    "n {n} p {p} k {k}: {got} vs {pmf_sum}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn clopper_pearson_matches_the_tables() {
+        // 0 of n: upper end 1 - (alpha/2)^(1/n) in closed form
+        let (lo, hi) = clopper_pearson(0, 20, 0.05);
+        assert_eq!(lo, 0.0);
+        assert!(
+            (hi - (1.0 - 0.025f64.powf(1.0 / 20.0))).abs() < 1e-9,
+            "{hi}"
+        );
+        // n of n mirrors it
+        let (lo, hi) = clopper_pearson(20, 20, 0.05);
+        assert!((lo - 0.025f64.powf(1.0 / 20.0)).abs() < 1e-9 && hi == 1.0);
+        // 1 of 20: the lower end 1 - 0.975^(1/20) = 0.0012651 in closed form, the upper 0.24873
+        // (R binom.test(1, 20)$conf.int)
+        let (lo, hi) = clopper_pearson(1, 20, 0.05);
+        assert!(
+            (lo - (1.0 - 0.975f64.powf(1.0 / 20.0))).abs() < 1e-9,
+            "{lo}"
+        );
+        assert!((hi - 0.248_73).abs() < 1e-4, "{hi}");
+        // 5 of 10 is symmetric about 1/2
+        let (lo, hi) = clopper_pearson(5, 10, 0.05);
+        assert!((lo + hi - 1.0).abs() < 1e-9);
     }
 }
