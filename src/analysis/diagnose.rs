@@ -2098,16 +2098,25 @@ fn discriminating(
     let noise_rel = rms(&template.sd) / rms(&template.y).max(1e-300);
     let base_steps = base_stats.get(ti).map_or(0, |s| s.steps).max(1);
     let budget = ((base_steps as f64) * factor).ceil() as u64;
-    let all = discriminate::variants(template);
-    let labels: Vec<String> = all.iter().map(|v| v.0.clone()).collect();
-    let (vars, dropped) = discriminate::within_budget(template, base_steps, all, budget);
-    ev.total
-        .fetch_add(vars.len() * tr.len() * seeds.len(), Ordering::Relaxed);
+    let vars = discriminate::within_budget(
+        template,
+        base_steps,
+        discriminate::variants(template),
+        budget,
+    );
+    let dropped = vars.iter().filter(|v| v.2.is_some()).count();
+    ev.total.fetch_add(
+        (vars.len() - dropped) * tr.len() * seeds.len(),
+        Ordering::Relaxed,
+    );
     // the measured test temperature: the calibration the baseline holds there
     let t_meas = template.plan(&[], 0).map(|p| p.temperature_c).ok();
-    let run: Vec<Result<(ModelStats, ModelStats), String>> = vars
+    let results: Vec<Result<(ModelStats, ModelStats), String>> = vars
         .par_iter()
-        .map(|(_, m, _)| {
+        .map(|(_, m, over)| {
+            if let Some((_, why)) = over {
+                return Err(why.clone());
+            }
             let one = std::slice::from_ref(m);
             let t_var = m.plan(&[], 0).map(|p| p.temperature_c).ok();
             let tr = with_temperature_law(tr, t_meas, t_var);
@@ -2117,29 +2126,17 @@ fn discriminating(
             Ok((a[0].clone(), b[0].clone()))
         })
         .collect();
-    // back in the list's order: the run ones, and the dropped ones with their reason
-    let mut by_label: HashMap<String, Result<(ModelStats, ModelStats), String>> =
-        vars.iter().map(|v| v.0.clone()).zip(run).collect();
-    let results: Vec<Result<(ModelStats, ModelStats), String>> = labels
-        .iter()
-        .map(|l| {
-            by_label.remove(l).unwrap_or_else(|| {
-                Err(dropped
-                    .iter()
-                    .find(|d| &d.0 == l)
-                    .map_or_else(|| "no result".into(), |d| d.2.clone()))
-            })
-        })
-        .collect();
+    let labels: Vec<String> = vars.iter().map(|v| v.0.clone()).collect();
     let mut d = discriminate::choose(names, &labels, results, noise_rel)?;
-    for c in &mut d.conditions {
-        if let Some(x) = dropped.iter().find(|x| x.0 == c.condition) {
-            c.steps = x.1;
+    // `choose` keeps one condition per label, in order: a dropped one gets its estimate
+    for (c, (_, _, over)) in d.conditions.iter_mut().zip(&vars) {
+        if let Some((n, _)) = over {
+            c.steps = *n;
         }
     }
     d.step_budget = budget;
     d.step_budget_factor = factor;
-    d.dropped = dropped.len();
+    d.dropped = dropped;
     d.simulations = ev.done.load(Ordering::Relaxed) - done0;
     d.wall_s = t0.elapsed().as_secs_f64();
     Some(d)

@@ -160,8 +160,20 @@ pub fn variants(m: &Measurement) -> Vec<(String, Measurement)> {
             out.push((label, t));
         }
     }
-    out.extend(slower_test(m, &plan, last));
-    out.extend(quasi_static_test(m, &plan, last));
+    out.extend(slowed_test(
+        m,
+        &plan,
+        last,
+        (SLOW_SPEED, SLOW_TRAVEL),
+        ("a slower test", "a tenth"),
+    ));
+    out.extend(slowed_test(
+        m,
+        &plan,
+        last,
+        (QUASI_STATIC_SPEED, 1.0),
+        ("a quasi-static test", "a tenth, over the whole travel"),
+    ));
     if m.x_name == "displacement_mm" && plan.test != crate::input::TestKind::Ut {
         out.extend(other_test(m, &plan, last));
     }
@@ -253,47 +265,30 @@ fn single_changes(
     v
 }
 
-/// The slower test (module header): a tenth of the grip speed over [`SLOW_TRAVEL`] of the
-/// measured travel (a set `displacement_mm` is dropped, so the run goes 2 % past the last point,
-/// as the measured one without it), if it plans.
-fn slower_test(
+/// A test at `speed` x the measured grip speed to `travel` x the measured travel (the slower
+/// and the quasi-static test of the module header), if it plans. Over the whole travel a set
+/// `displacement_mm` is kept, so the loading time is exactly travel / speed x the measured one;
+/// over part of it the set displacement is dropped and the run goes 2 % past its last point, as
+/// the measured one without it. `name` and `how` make the label.
+fn slowed_test(
     m: &Measurement,
     plan: &crate::input::Plan,
     last: f64,
+    (speed, travel): (f64, f64),
+    (name, how): (&str, &str),
 ) -> Option<(String, Measurement)> {
     let mut c2 = m.conditions.clone();
-    let s = plan.speed_mm_s * SLOW_SPEED;
+    let s = plan.speed_mm_s * speed;
     c2.insert("speed_mm_s".into(), Value::from(s));
-    c2.remove("displacement_mm");
-    let x_to = last * SLOW_TRAVEL;
+    if travel < 1.0 {
+        c2.remove("displacement_mm");
+    }
+    let x_to = last * travel;
     let unit = if m.x_name == "strain" { "" } else { " mm" };
     let t = curve_template(m, c2, x_to);
     t.plan(&[], 0).is_ok().then(|| {
         (
-            format!("a slower test (grip speed {s} mm/s, a tenth) to {x_to:.3}{unit}"),
-            t,
-        )
-    })
-}
-
-/// The quasi-static test (module header): [`QUASI_STATIC_SPEED`] of the grip speed over the whole
-/// measured travel (a set `displacement_mm` kept, so the loading time is exactly 10 x), if it
-/// plans.
-fn quasi_static_test(
-    m: &Measurement,
-    plan: &crate::input::Plan,
-    last: f64,
-) -> Option<(String, Measurement)> {
-    let mut c2 = m.conditions.clone();
-    let s = plan.speed_mm_s * QUASI_STATIC_SPEED;
-    c2.insert("speed_mm_s".into(), Value::from(s));
-    let unit = if m.x_name == "strain" { "" } else { " mm" };
-    let t = curve_template(m, c2, last);
-    t.plan(&[], 0).is_ok().then(|| {
-        (
-            format!(
-                "a quasi-static test (grip speed {s} mm/s, a tenth, over the whole travel) to {last:.3}{unit}"
-            ),
+            format!("{name} (grip speed {s} mm/s, {how}) to {x_to:.3}{unit}"),
             t,
         )
     })
@@ -318,33 +313,34 @@ pub fn steps_at_measured_dt(
         .then(|| (measured_steps.max(1) as f64 * r).ceil() as u64)
 }
 
-/// A condition to simulate: its label, its measurement template, its closed-form steps.
-pub type Variant = (String, Measurement, u64);
+/// A condition of the list and, when it is over the budget by the closed form, its estimated
+/// steps and why it is not run.
+pub type Budgeted = (String, Measurement, Option<(u64, String)>);
 
-/// The conditions a discrimination can afford: `vars` split into those whose closed-form steps
-/// ([`steps_at_measured_dt`]) are within `budget` (with the estimate, 0 when unknown: the probe
-/// decides) and the dropped ones with their estimate and the reason (they are reported, not run).
+/// The conditions a discrimination can afford, in the list's order: each of `vars` with `None`
+/// when its closed-form steps ([`steps_at_measured_dt`]) are within `budget` or unknown (the
+/// probe decides), else its estimate and the reason (reported, not run).
 pub fn within_budget(
     measured: &Measurement,
     measured_steps: u64,
     vars: Vec<(String, Measurement)>,
     budget: u64,
-) -> (Vec<Variant>, Vec<(String, u64, String)>) {
-    let mut keep = vec![];
-    let mut dropped = vec![];
-    for (label, v) in vars {
-        match steps_at_measured_dt(measured, measured_steps, &v) {
-            Some(n) if n > budget => dropped.push((
-                label,
-                n,
-                format!(
-                    "over the discrimination step budget: about {n} steps at the measured run's time step, the budget is {budget}; not run"
-                ),
-            )),
-            n => keep.push((label, v, n.unwrap_or(0))),
-        }
-    }
-    (keep, dropped)
+) -> Vec<Budgeted> {
+    vars.into_iter()
+        .map(|(label, v)| {
+            let over = steps_at_measured_dt(measured, measured_steps, &v)
+                .filter(|&n| n > budget)
+                .map(|n| {
+                    (
+                        n,
+                        format!(
+                            "over the discrimination step budget: about {n} steps at the measured run's time step, the budget is {budget}; not run"
+                        ),
+                    )
+                });
+            (label, v, over)
+        })
+        .collect()
 }
 
 /// The same material in the other crack test (TCT for MTCT and back), if it plans.
@@ -448,7 +444,7 @@ pub fn choose(
         conditions: conds,
         words,
         step_budget: 0,
-        step_budget_factor: f64::NAN,
+        step_budget_factor: 0.0,
         dropped: 0,
         simulations: 0,
         wall_s: 0.0,
@@ -470,29 +466,50 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_slower_test_loads_three_times_longer_within_the_step_budget() {
+    /// The measured plan and, for each of the two test conditions (a set displacement and none),
+    /// the proposed variant whose label starts with `prefix` and its plan.
+    fn proposed(
+        prefix: &str,
+    ) -> Vec<(
+        Measurement,
+        crate::input::Plan,
+        String,
+        Measurement,
+        crate::input::Plan,
+    )> {
         use crate::analysis::measurement::test_curve;
         use serde_json::json;
-        for cond in [
+        [
             json!({"test": "mtct", "n50": 10, "displacement_mm": 1.5}),
             json!({"test": "mtct", "n50": 10}),
-        ] {
-            let m = test_curve("m", &cond);
+        ]
+        .iter()
+        .map(|cond| {
+            let m = test_curve("m", cond);
             let measured = m.plan(&[], 0).unwrap();
-            let vars = variants(&m);
-            let (label, slow) = vars
-                .iter()
-                .find(|(l, _)| l.starts_with("a slower test"))
-                .expect("a slower test is proposed");
-            let p = slow.plan(&[], 0).unwrap();
+            let (label, v) = variants(&m)
+                .into_iter()
+                .find(|(l, _)| l.starts_with(prefix))
+                .unwrap_or_else(|| panic!("{prefix} is proposed"));
+            let p = v.plan(&[], 0).unwrap();
+            (m, measured, label, v, p)
+        })
+        .collect()
+    }
+
+    /// Loading time (travel / speed), so steps at the same time step.
+    fn loading_time(p: &crate::input::Plan) -> f64 {
+        p.displacement_mm / p.speed_mm_s
+    }
+
+    #[test]
+    fn the_slower_test_loads_three_times_longer_within_the_step_budget() {
+        for (m, measured, label, slow, p) in proposed("a slower test") {
             assert!(
                 (p.speed_mm_s - 0.1 * measured.speed_mm_s).abs() < 1e-9,
                 "{label}"
             );
-            // loading time (travel / speed) and so steps at the same time step, vs the measured
-            let time = |p: &crate::input::Plan| p.displacement_mm / p.speed_mm_s;
-            let ratio = time(&p) / time(&measured);
+            let ratio = loading_time(&p) / loading_time(&measured);
             assert!((2.9..3.1).contains(&ratio), "{label}: {ratio}");
             assert!(ratio < 4.0, "within the default step budget");
             let last = m.x.last().copied().unwrap();
@@ -503,20 +520,7 @@ mod tests {
 
     #[test]
     fn the_quasi_static_test_loads_ten_times_longer_over_the_whole_travel() {
-        use crate::analysis::measurement::test_curve;
-        use serde_json::json;
-        for cond in [
-            json!({"test": "mtct", "n50": 10, "displacement_mm": 1.5}),
-            json!({"test": "mtct", "n50": 10}),
-        ] {
-            let m = test_curve("m", &cond);
-            let measured = m.plan(&[], 0).unwrap();
-            let vars = variants(&m);
-            let (label, q) = vars
-                .iter()
-                .find(|(l, _)| l.starts_with("a quasi-static test"))
-                .expect("a quasi-static test is proposed");
-            let p = q.plan(&[], 0).unwrap();
+        for (m, measured, label, q, p) in proposed("a quasi-static test") {
             assert!(
                 (p.speed_mm_s - QUASI_STATIC_SPEED * measured.speed_mm_s).abs() < 1e-9,
                 "{label}"
@@ -525,8 +529,7 @@ mod tests {
             assert_eq!(q.x.last().copied(), Some(last), "the whole travel");
             // the same travel (2 % past the last point, or the set displacement) at a tenth
             assert!((p.displacement_mm - measured.displacement_mm).abs() < 1e-12);
-            let time = |p: &crate::input::Plan| p.displacement_mm / p.speed_mm_s;
-            let ratio = time(&p) / time(&measured);
+            let ratio = loading_time(&p) / loading_time(&measured);
             assert!((ratio - 10.0).abs() < 1e-9, "{label}: {ratio}");
             assert!(ratio > 4.0, "over the candidates' default budget");
             assert!(ratio < DEFAULT_STEP_BUDGET_FACTOR, "within its own");
@@ -556,9 +559,29 @@ mod tests {
             let v = &vars.iter().find(|(l, _)| l.starts_with(other)).unwrap().1;
             assert_eq!(steps_at_measured_dt(&m, 1000, v), None, "{other}");
         }
+        // split a `within_budget` list into the kept (label, closed-form steps, 0 when unknown)
+        // and the dropped (label, estimate, reason)
+        let split = |b: Vec<Budgeted>| {
+            let (mut keep, mut dropped) = (vec![], vec![]);
+            for (label, v, over) in b {
+                match over {
+                    None => {
+                        let n = steps_at_measured_dt(&m, 1000, &v).unwrap_or(0);
+                        keep.push((label, n));
+                    }
+                    Some((n, why)) => dropped.push((label, n, why)),
+                }
+            }
+            (keep, dropped)
+        };
         // the candidates' default 4 x: the quasi-static test is dropped with its estimate, unrun
         let n = vars.len();
-        let (keep, dropped) = within_budget(&m, 1000, vars.clone(), 4000);
+        let budgeted = within_budget(&m, 1000, vars.clone(), 4000);
+        assert!(
+            budgeted.iter().map(|b| &b.0).eq(vars.iter().map(|v| &v.0)),
+            "the list's order"
+        );
+        let (keep, dropped) = split(budgeted);
         assert_eq!(keep.len() + dropped.len(), n);
         assert_eq!(dropped.len(), 1, "{dropped:?}");
         let (label, est, why) = &dropped[0];
@@ -568,13 +591,13 @@ mod tests {
             why.contains("budget is 4000") && why.contains("not run"),
             "{why}"
         );
-        assert!(keep.iter().all(|k| k.2 <= 4000));
+        assert!(keep.iter().all(|k| k.1 <= 4000));
         // the discrimination's default 12 x keeps it; a budget of 1 x keeps only the conditions
         // no longer than the measured run (same speed and travel, or faster)
-        let (keep, dropped) = within_budget(&m, 1000, vars.clone(), 12000);
+        let (keep, dropped) = split(within_budget(&m, 1000, vars.clone(), 12000));
         assert_eq!((keep.len(), dropped.len()), (n, 0));
-        let (keep, _) = within_budget(&m, 1000, vars, 1000);
-        assert!(keep.iter().all(|k| k.2 <= 1000));
+        let (keep, _) = split(within_budget(&m, 1000, vars, 1000));
+        assert!(keep.iter().all(|k| k.1 <= 1000));
         assert!(keep.iter().any(|k| k.0 == "grip speed 400 mm/s"));
         assert!(!keep.iter().any(|k| k.0.starts_with("a slower test")));
     }
