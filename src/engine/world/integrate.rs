@@ -255,22 +255,25 @@ impl<'a> Advance<'a> {
                 // undamped (the strip): F itself, without reading the reference velocity
                 // (`damped` with alpha 0 is F bit for bit: `integrate_simd::four`)
                 let undamped = alpha == 0.0;
-                let fxd = match undamped {
-                    true => fx[k],
-                    false => damped(fx[k], vx[k] - self.vref[k], alpha),
+                let fxd = if undamped {
+                    fx[k]
+                } else {
+                    damped(fx[k], vx[k] - self.vref[k], alpha)
                 };
-                let fyd = match undamped {
-                    true => fy[k],
-                    false => damped(fy[k], vy[k], alpha),
+                let fyd = if undamped {
+                    fy[k]
+                } else {
+                    damped(fy[k], vy[k], alpha)
                 };
                 vx[k] += fxd * inv_m[k] * dt;
                 vy[k] += fyd * inv_m[k] * dt;
                 x[k] += vx[k] * dt;
                 y[k] += vy[k] * dt;
                 if self.torques {
-                    let tqd = match undamped {
-                        true => tq[k],
-                        false => damped(tq[k], w[k], alpha),
+                    let tqd = if undamped {
+                        tq[k]
+                    } else {
+                        damped(tq[k], w[k], alpha)
                     };
                     w[k] += tqd * inv_i[k] * dt;
                     th[k] += w[k] * dt;
@@ -328,9 +331,10 @@ impl<'a> Advance<'a> {
             if all_free {
                 // SAFETY: k0 + 4 <= n (a full group) and every array has n elements (`uniform`)
                 moved |= unsafe {
-                    match damped {
-                        true => super::integrate_simd::four::<true>(self, k0),
-                        false => super::integrate_simd::four::<false>(self, k0),
+                    if damped {
+                        super::integrate_simd::four::<true>(self, k0)
+                    } else {
+                        super::integrate_simd::four::<false>(self, k0)
                     }
                 };
             } else if !kinds.iter().all(|&c| c == Kinematics::Member) {

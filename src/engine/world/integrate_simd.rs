@@ -65,15 +65,17 @@ pub(super) unsafe fn four<const DAMPED: bool>(a: &mut Advance, k: usize) -> bool
         let inv_m = ld(a.inv_m, k);
         let (fx, mut vx) = (ld(a.fx, k), ld(a.vx, k));
         // undamped (the strip): F itself, without reading the reference velocity
-        let fxd = match DAMPED {
-            false => fx,
-            true => damped(fx, _mm256_sub_pd(vx, ld(a.vref, k)), alpha),
+        let fxd = if DAMPED {
+            damped(fx, _mm256_sub_pd(vx, ld(a.vref, k)), alpha)
+        } else {
+            fx
         };
         vx = _mm256_add_pd(vx, _mm256_mul_pd(_mm256_mul_pd(fxd, inv_m), dt));
         let vy = ld(a.vy, k);
-        let fyd = match DAMPED {
-            false => ld(a.fy, k),
-            true => damped(ld(a.fy, k), vy, alpha),
+        let fyd = if DAMPED {
+            damped(ld(a.fy, k), vy, alpha)
+        } else {
+            ld(a.fy, k)
         };
         let vy = _mm256_add_pd(vy, _mm256_mul_pd(_mm256_mul_pd(fyd, inv_m), dt));
         let x = _mm256_add_pd(ld(a.x, k), _mm256_mul_pd(vx, dt));
@@ -85,9 +87,10 @@ pub(super) unsafe fn four<const DAMPED: bool>(a: &mut Advance, k: usize) -> bool
         let zero = _mm256_setzero_pd();
         if a.torques {
             let w = ld(a.w, k);
-            let tqd = match DAMPED {
-                false => ld(a.tq, k),
-                true => damped(ld(a.tq, k), w, alpha),
+            let tqd = if DAMPED {
+                damped(ld(a.tq, k), w, alpha)
+            } else {
+                ld(a.tq, k)
             };
             let w = _mm256_add_pd(w, _mm256_mul_pd(_mm256_mul_pd(tqd, ld(a.inv_i, k)), dt));
             let th = _mm256_add_pd(ld(a.th, k), _mm256_mul_pd(w, dt));
